@@ -12,4 +12,6 @@ chapters:
 - file: book/09_conclusions
 - file: book/10_cost
 - file: book/11_landscape
+- file: book/12_errata
+- file: book/16_reproduce
 - file: book/references
