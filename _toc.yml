@@ -13,5 +13,6 @@ chapters:
 - file: book/10_cost
 - file: book/11_landscape
 - file: book/12_errata
+- file: book/14_robustness_maps
 - file: book/16_reproduce
 - file: book/references

@@ -1,9 +1,11 @@
-"""Tests of tsompc.closed_loop: the sampled loop, its reference windows, divergence handling."""
+"""Tests of tsompc.closed_loop: the sampled loop, its reference windows, divergence handling,
+measurement noise and torque disturbances."""
 
 import numpy as np
 import pytest
 
-from tsompc import Plant, TwoLinkArm, fourier, PAPER_FOURIER, simulate, step
+from tsompc import PAPER_FOURIER, ComputedTorque, CondensedMPC, Plant, TwoLinkArm, fourier, simulate, step
+from tsompc.disturbances import MeasurementNoise, StepTorque
 
 
 class Recorder:
@@ -106,3 +108,68 @@ def test_sample_time_and_plant_type_are_checked():
         simulate(Sampled(), Plant(), step())
     with pytest.raises(ValueError, match="plant must be a tsompc.plant.Plant"):
         simulate(Recorder(), TwoLinkArm(), step())
+
+
+# -- measurement noise and torque disturbances ---------------------------------------------
+
+
+def _controllers():
+    return [JointPD(kp=[2.0, 5.0]), ComputedTorque(TwoLinkArm(), kp=[[50, 50], [20, 30]], kd=[[11, 11], [8, 9]]),
+            CondensedMPC(np.tile([0.1, 50.0, 0.1, 0.1], (2, 1)), np.zeros((2, 2)))]
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_zero_noise_and_zero_load_leave_the_loop_bit_identical(index):
+    plant = Plant([TwoLinkArm(), TwoLinkArm().perturbed(mass_error=0.3)], integrator="euler")
+    base = simulate(_controllers()[index], plant, step(), duration=0.4)
+    quiet = simulate(_controllers()[index], plant, step(), duration=0.4, noise=MeasurementNoise(0.0, seed=1),
+                     disturbance=StepTorque(0.0, at=0.1))
+    for name in ("x", "u", "r", "diverged", "diverged_at"):
+        np.testing.assert_array_equal(getattr(quiet, name), getattr(base, name), err_msg=name)
+
+
+def test_controller_sees_the_noisy_state_and_the_plant_the_true_one():
+    noise = MeasurementNoise([1e-3, 2e-3, 1e-2, 2e-2], seed=9)
+    rec = Recorder(n_agents=2, preview=0)
+    resp = simulate(rec, Plant(), step(), duration=0.05, x0=[0.1, 0.2, 0.0, 0.0], noise=noise)
+    n = noise.realization(5, n_loops=2)
+    for k, (x, _, _) in enumerate(rec.seen):
+        np.testing.assert_array_equal(x, resp.x[:, k] + n[k])
+    np.testing.assert_array_equal(resp.x, np.broadcast_to([0.1, 0.2, 0.0, 0.0], (2, 6, 4)))   # zero torque: at rest
+    again = Recorder(n_agents=2, preview=0)
+    simulate(again, Plant(), step(), duration=0.05, x0=[0.1, 0.2, 0.0, 0.0], noise=noise)
+    np.testing.assert_array_equal(np.stack([s[0] for s in again.seen]), np.stack([s[0] for s in rec.seen]))
+
+
+def test_load_torque_drives_the_plant_and_is_not_recorded_as_control():
+    load = StepTorque([0.2, -0.1], at=0.02)
+    plant = Plant()
+    resp = simulate(Recorder(preview=0), plant, step(), duration=0.05, disturbance=load)
+    np.testing.assert_array_equal(resp.u, 0.0)
+    x = np.zeros(4)
+    for k in range(5):
+        x = plant.step(x, [0.2, -0.1] if k >= 2 else [0.0, 0.0])
+        np.testing.assert_array_equal(resp.x[0, k + 1], x)
+
+
+def test_noise_and_disturbance_objects_are_checked():
+    class NoSample:
+        def reset(self):
+            pass
+
+    class WrongShape(NoSample):
+        def sample(self, k, n):
+            return np.zeros(4)
+
+    class NaNLoad(NoSample):
+        def torque(self, k, t, n):
+            return np.full((n, 2), np.nan)
+
+    with pytest.raises(ValueError, match="noise must be None or an object with the methods reset, sample"):
+        simulate(Recorder(), Plant(), step(), noise=NoSample())
+    with pytest.raises(ValueError, match="disturbance must be None or an object with the methods reset, torque"):
+        simulate(Recorder(), Plant(), step(), disturbance=MeasurementNoise(1.0, seed=0))
+    with pytest.raises(ValueError, match=r"noise returned an array of shape \(4,\); expected \(1, 4\)"):
+        simulate(Recorder(), Plant(), step(), noise=WrongShape())
+    with pytest.raises(ValueError, match="disturbance returned a non-finite value"):
+        simulate(Recorder(), Plant(), step(), disturbance=NaNLoad())

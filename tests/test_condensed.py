@@ -165,6 +165,20 @@ def test_compiled_loop_is_identical_to_the_protocol_loop():
         assert plant.n_substeps > 0
 
 
+def test_noise_and_disturbance_run_through_the_reference_loop():
+    from tsompc.disturbances import MeasurementNoise, StepTorque
+
+    Q, R = paper_weights(0.101, 50.0, 1e-3, 1e-3, reading="swapped")
+    for noise, load in ((MeasurementNoise(1e-3, seed=3), None), (None, StepTorque([5.0, -5.0], at=0.2)),
+                        (MeasurementNoise(1e-3, seed=3), StepTorque(2.0))):
+        a = simulate(CondensedMPC(Q, R), Plant(), step(), duration=0.4, noise=noise, disturbance=load)
+        b = CondensedMPC(Q, R).simulate(Plant(), step(), duration=0.4, noise=noise, disturbance=load)
+        for field in ("x", "u", "diverged", "diverged_at"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    clean = CondensedMPC(Q, R).simulate(Plant(), step(), duration=0.4)
+    assert np.abs(a.x - clean.x).max() > 1e-6            # the noisy, loaded run differs from the clean one
+
+
 def test_divergence_rule_matches_the_protocol_loop():
     Q, R = paper_weights(0.101, 50.0, 0.0, 0.0, reading="swapped")
     a = simulate(CondensedMPC(Q, R), Plant(), step(), duration=0.5, qd_bound=10.0)

@@ -23,9 +23,17 @@ zero from then on, and it is reported in ``Response.diverged`` / ``diverged_at``
 Optimizers propose such candidates and plant errors can cause them; they never
 crash a run or leave a NaN behind.
 
+Two optional imperfections enter the loop (:mod:`tsompc.disturbances`): measurement
+``noise`` (the controller sees ``x(k) + n(k)``; the plant, the recorded response and the
+divergence test keep the true state) and a torque ``disturbance`` (the plant receives
+``u(k) + d(k)``; ``Response.u`` records the controller's ``u(k)``).  Both default to None,
+which leaves the loop exactly as without them.
+
 This loop is the reference definition. :meth:`tsompc.condensed.CondensedMPC.simulate` is a
 compiled copy of it for the MPC alone (no Python per sample); ``tests/test_condensed.py``
 holds the two bit-identical, divergence handling included, on both plant integrators.
+The compiled copy has neither noise nor disturbances: such runs go through this loop
+(:func:`tsompc.robustness.closed_loop` chooses).
 """
 
 from __future__ import annotations
@@ -87,7 +95,7 @@ class Response:
 
 
 def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 2.0, x0=None,
-             q_bound: float = 100.0, qd_bound: float = 1000.0) -> Response:
+             q_bound: float = 100.0, qd_bound: float = 1000.0, noise=None, disturbance=None) -> Response:
     """Simulate ``controller`` on ``plant`` following ``reference`` for ``duration`` seconds.
 
     Parameters
@@ -104,10 +112,34 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
         Initial state (default: at rest at zero, as in §4).
     q_bound, qd_bound : float, optional
         Divergence thresholds on ``|q|`` (rad) and ``|qd|`` (rad/s).
+    noise : MeasurementNoise, optional
+        Noise on the state the controller measures (default None: none), or any object
+        with ``reset()`` and ``sample(k, P) -> (P, 4)``; reset before the first sample.
+    disturbance : StepTorque, optional
+        External torque added to the plant's input (default None: none), or any object
+        with ``reset()`` and ``torque(k, t, P) -> (P, 2)``; reset before the first sample.
 
     Returns
     -------
     Response
+        True states; ``u`` the controller's torques (without the disturbance).
+
+    Raises
+    ------
+    ValueError
+        On a plant that is not a :class:`~tsompc.plant.Plant`, a sample-time or population
+        mismatch, a bad duration, bound or ``x0``, a noise or disturbance object without the
+        methods above or returning the wrong shape or non-finite values, or a controller
+        returning torques of the wrong shape.
+
+    Examples
+    --------
+    >>> from tsompc import ComputedTorque, TwoLinkArm, step
+    >>> from tsompc.disturbances import StepTorque
+    >>> ctc = ComputedTorque(TwoLinkArm(), kp=[50, 50], kd=[11, 11])
+    >>> resp = simulate(ctc, Plant(), step(), duration=3.0, disturbance=StepTorque(0.5, at=1.0))
+    >>> bool(abs(resp.error[0, -1, 0]) > 1e-3)          # a load the CTC leaves an offset to
+    True
     """
     if not isinstance(plant, Plant):
         raise ValueError(f"plant must be a tsompc.plant.Plant; got {type(plant).__name__}")
@@ -136,16 +168,27 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     alive = np.ones(P, dtype=bool)
     nxt = np.empty_like(x)
     bounds = np.array([q_bound, q_bound, qd_bound, qd_bound])
+    _check_model("noise", noise, ("reset", "sample"))
+    _check_model("disturbance", disturbance, ("reset", "torque"))
     plant.reset()
     if hasattr(controller, "reset"):
         controller.reset()
+    if noise is not None:
+        noise.reset()
+    if disturbance is not None:
+        disturbance.reset()
     for k in range(K):
-        u = np.asarray(controller.control(x, R[k:k + H + 1], Acc[k]), dtype=float)
+        y = x if noise is None else x + _checked("noise", noise.sample(k, P), P, 4)
+        u = np.asarray(controller.control(y, R[k:k + H + 1], Acc[k]), dtype=float)
         if u.shape != (P, 2):
             raise ValueError(f"controller returned torques of shape {u.shape}; expected {(P, 2)}")
         bad_u = ~np.all(np.isfinite(u), axis=1) & alive
         u = np.where(alive[:, None] & ~bad_u[:, None], u, 0.0)
-        plant.step_into(x, np.ascontiguousarray(u), nxt)
+        if disturbance is None:
+            plant.step_into(x, np.ascontiguousarray(u), nxt)
+        else:
+            d = _checked("disturbance", disturbance.torque(k, k * Ts, P), P, 2)
+            plant.step_into(x, np.ascontiguousarray(u + d), nxt)
         bad = alive & (bad_u | ~np.all(np.isfinite(nxt) & (np.abs(nxt) <= bounds), axis=1))
         if bad.any():
             diverged_at[bad] = k + 1
@@ -155,3 +198,18 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
         X[:, k + 1] = x
     t = np.arange(K + 1) * Ts
     return Response(t=t, x=X, u=U, r=R[:K + 1].copy(), diverged=~alive, diverged_at=diverged_at)
+
+
+def _check_model(name: str, model, methods: tuple[str, ...]) -> None:
+    if model is not None and not all(callable(getattr(model, m, None)) for m in methods):
+        raise ValueError(f"{name} must be None or an object with the methods {', '.join(methods)} "
+                         f"(see tsompc.disturbances); got {type(model).__name__}")
+
+
+def _checked(name: str, value, P: int, width: int) -> np.ndarray:
+    v = np.asarray(value, dtype=float)
+    if v.shape != (P, width):
+        raise ValueError(f"{name} returned an array of shape {v.shape}; expected {(P, width)}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} returned a non-finite value")
+    return v

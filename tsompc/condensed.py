@@ -66,6 +66,7 @@ import numpy as np
 from ._validation import as_batch, finite_array, positive_int, positive_scalar
 from .arm import TwoLinkArm, dynamics_terms
 from .closed_loop import Response
+from .closed_loop import simulate as _reference_loop
 from .lpv import DISCRETIZATIONS
 from .mpc import MPCSolverError, as_states, check_window, mpc_design
 from .plant import Plant, dopri_zoh, euler_zoh
@@ -644,13 +645,17 @@ class CondensedMPC:
         return Ad, Bd
 
     def simulate(self, plant: Plant, reference: Trajectory, duration: float = 2.0, x0=None,
-                 q_bound: float = 100.0, qd_bound: float = 1000.0) -> Response:
+                 q_bound: float = 100.0, qd_bound: float = 1000.0, noise=None, disturbance=None) -> Response:
         """The closed loop of :func:`tsompc.closed_loop.simulate`, compiled end to end.
 
         Same arguments, same divergence rules and the same result as
         ``simulate(self, plant, reference, ...)`` with a fresh plant (tests check that
         they are identical), without Python in the loop.
         ``plant.n_substeps`` is advanced as by the Python loop.
+        With measurement ``noise`` or a torque ``disturbance``
+        (:mod:`tsompc.disturbances`) the run goes through the reference loop
+        :func:`tsompc.closed_loop.simulate` instead, which the compiled loop does not
+        duplicate.
 
         Raises
         ------
@@ -658,6 +663,9 @@ class CondensedMPC:
             If a solve fails and ``on_failure="raise"``; with ``"nan"`` the agent is
             reported as diverged instead.
         """
+        if noise is not None or disturbance is not None:
+            return _reference_loop(self, plant, reference, duration, x0, q_bound=q_bound, qd_bound=qd_bound,
+                            noise=noise, disturbance=disturbance)
         duration = positive_scalar("duration", duration)
         bounds = np.array([positive_scalar("q_bound", q_bound)] * 2 + [positive_scalar("qd_bound", qd_bound)] * 2)
         P = self.n_agents

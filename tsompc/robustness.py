@@ -1,0 +1,413 @@
+"""Robustness beyond §4.4: error surfaces over (mass error, length error), measurement noise
+and torque disturbances, for the TSO-MPC and the TSO-CTC.
+
+    protocol, designs = Protocol(), paper_designs()
+    surf = surfaces(designs, protocol)                  # step and Eq 12 metrics on a 17 x 17 grid
+    grid = surface_matrix(surf, "TSO-MPC", "fod")       # mass error x length error, for a heatmap
+    noisy = noise_study(designs, protocol, sigmas=[0, 1e-4, 1e-3, 1e-2])
+    loads = disturbance_study(designs, protocol, amplitudes=[0, 0.1, 1.0])
+
+§4.4 perturbs the plant's link lengths or its link masses by ±50 %, one at a time, while
+the controller keeps the nominal model.  Here both are perturbed jointly, over a wider
+range, for each controller, on the unit step (FoD of Eq 9, overshoot, settling time,
+steady-state error) and on the Fourier trajectory of Eq 12 (RMS and largest tracking
+error after ``protocol.transient``).
+
+Why the surfaces are one-dimensional.  D and C of Eq 11 are sums of terms
+``m l^2`` (a mass times two lengths): scaling every length by ``1 + e_l`` and every mass
+by ``1 + e_m`` multiplies both by :func:`inertia_scale` ``c = (1 + e_m)(1 + e_l)^2``.  The
+perturbed plant is the nominal one with its torques divided by ``c``, so every closed-loop
+quantity depends on ``(e_m, e_l)`` only through ``c`` (to rounding), and a whole surface
+is a curve over ``c``.
+
+Undefined metrics are never NaN.  Each row has a ``status``: ``"settled"`` (or
+``"tracking"`` on Eq 12), ``"unsettled"`` (finite but the step response is still outside
+the 2 % band at the end, or never rose) or ``"diverged"`` (stopped by the closed loop,
+:mod:`tsompc.closed_loop`).  Times that do not exist are ``inf``, as is every metric of a
+diverged loop and the FoD of an unsettled one.
+
+The MPC runs through its compiled loop (:meth:`tsompc.condensed.CondensedMPC.simulate`)
+when there is neither noise nor disturbance, otherwise through the reference loop
+:func:`tsompc.closed_loop.simulate`, which the compiled one equals bit for bit
+(:func:`closed_loop`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ._validation import finite_array, nonnegative_scalar, positive_int, positive_scalar
+from .arm import TwoLinkArm
+from .closed_loop import Response
+from .closed_loop import simulate as _simulate
+from .condensed import CondensedMPC
+from .disturbances import MeasurementNoise, StepTorque
+from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, demerit, measure
+from .trajectories import fourier, step
+
+__all__ = [
+    "DEFAULT_ERRORS", "CONTROLLERS", "STATUSES", "inertia_scale", "error_grid", "design_controller",
+    "closed_loop", "robustness_cells", "surfaces", "surface_matrix", "noise_study", "disturbance_study",
+]
+
+#: Relative plant errors of the default grid, for the masses and the lengths: -60 % to +100 % in steps of 10 %.
+DEFAULT_ERRORS = tuple((np.round(np.arange(-0.6, 1.0 + 1e-9, 0.1), 10) + 0.0).tolist())
+#: The controllers compared by default: the paper's tuned MPC and its TSO-tuned CTC (Table 1).
+CONTROLLERS = ("TSO-MPC", "TSO-CTC")
+#: Values of the ``status`` columns.
+STATUSES = ("settled", "tracking", "unsettled", "diverged")
+
+
+def inertia_scale(mass_error, length_error):
+    """The factor ``c = (1 + e_m)(1 + e_l)^2`` by which the errors scale D and C of Eq 11.
+
+    Parameters
+    ----------
+    mass_error, length_error : float or array_like
+        Relative errors of both masses and both lengths (as in
+        :meth:`tsompc.arm.TwoLinkArm.perturbed`), each > -1; broadcast together.
+
+    Returns
+    -------
+    ndarray or float
+        ``c``; the perturbed arm obeys ``c (D q'' + C q') = u`` with the nominal D and C.
+
+    Examples
+    --------
+    >>> float(inertia_scale(-0.5, 0.0)), float(inertia_scale(0.0, -0.5))
+    (0.5, 0.25)
+    """
+    m = finite_array("mass_error", mass_error)
+    length = finite_array("length_error", length_error)
+    if np.any(m <= -1.0) or np.any(length <= -1.0):
+        raise ValueError("mass_error and length_error must be finite numbers > -1")
+    c = (1.0 + m) * (1.0 + length) ** 2
+    return float(c) if c.ndim == 0 else c
+
+
+def _errors(name: str, value) -> np.ndarray:
+    v = finite_array(name, value)
+    if v.ndim != 1 or v.size == 0 or np.any(v <= -1.0):
+        raise ValueError(f"{name} must be a non-empty 1-D array of numbers > -1; got {value!r}")
+    return v.astype(float)
+
+
+def error_grid(mass_errors=DEFAULT_ERRORS, length_errors=DEFAULT_ERRORS) -> pd.DataFrame:
+    """Every pair of a mass error and a length error, mass-major.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns mass_error, length_error, inertia_scale; ``len(mass_errors) * len(length_errors)`` rows.
+    """
+    me, le = _errors("mass_errors", mass_errors), _errors("length_errors", length_errors)
+    M, L = np.meshgrid(me, le, indexing="ij")
+    return pd.DataFrame({"mass_error": M.ravel(), "length_error": L.ravel(),
+                         "inertia_scale": inertia_scale(M.ravel(), L.ravel())})
+
+
+def _kind(name: str) -> str:
+    if isinstance(name, str) and name.endswith("-MPC"):
+        return "mpc"
+    if isinstance(name, str) and name.endswith("-CTC"):
+        return "ctc"
+    raise ValueError(f"controller names end in '-MPC' or '-CTC'; got {name!r}")
+
+
+def design_controller(designs: pd.DataFrame, name: str, protocol: Protocol, n_loops: int = 1):
+    """The controller of the first row of ``designs`` named ``name``, driving ``n_loops`` identical loops.
+
+    Parameters
+    ----------
+    designs : pandas.DataFrame
+        A ``controller`` column and the parameter columns (:func:`tsompc.experiments.paper_designs`).
+    name : str
+        E.g. ``"TSO-MPC"`` (an MPC, :meth:`Protocol.mpc`) or ``"TSO-CTC"`` (:meth:`Protocol.ctc`);
+        both keep the nominal model arm.
+    protocol : Protocol
+    n_loops : int, optional
+        How many copies of the design run as one population (default 1).
+    """
+    kind = _kind(name)
+    n_loops = positive_int("n_loops", n_loops)
+    if "controller" not in designs:
+        raise ValueError("designs must have a 'controller' column and the parameter columns")
+    rows = designs[designs["controller"] == name]
+    if rows.empty:
+        raise ValueError(f"designs hold no row for {name!r}; they hold {sorted(set(designs['controller']))}")
+    cols = list(MPC_PARAMETERS if kind == "mpc" else CTC_PARAMETERS)
+    missing = [c for c in cols if c not in designs]
+    if missing:
+        raise ValueError(f"designs lack the parameter columns {missing}")
+    x = rows.iloc[[0]][cols].to_numpy(float)
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"the {name} row of designs holds a non-finite parameter")
+    X = np.repeat(x, n_loops, axis=0)
+    return protocol.mpc(X) if kind == "mpc" else protocol.ctc(X)
+
+
+def closed_loop(controller, plant, reference, duration: float, noise=None, disturbance=None) -> Response:
+    """Simulate one closed loop: the compiled MPC loop when it can, else :func:`tsompc.closed_loop.simulate`.
+
+    The compiled loop of :class:`~tsompc.condensed.CondensedMPC` has neither noise nor
+    disturbances; with either, the MPC goes through the reference loop (same result
+    without them, ``tests/test_condensed.py``).
+    """
+    if isinstance(controller, CondensedMPC) and noise is None and disturbance is None:
+        return controller.simulate(plant, reference, duration=duration)
+    return _simulate(controller, plant, reference, duration=duration, noise=noise, disturbance=disturbance)
+
+
+def _step_columns(resp: Response, protocol: Protocol) -> dict:
+    """Status, FoD and per-link step metrics, NaN-free (inf where undefined)."""
+    m = measure(resp, protocol)
+    fod = demerit(resp, protocol, m)
+    div = np.asarray(resp.diverged)
+    defined = np.isfinite(m.settling_time).all(axis=1) & np.isfinite(m.rise_time).all(axis=1)
+    status = np.where(div, "diverged", np.where(defined, "settled", "unsettled"))
+    out = {"step_status": status, "fod": fod}
+    for name, values in (("ts", m.settling_time), ("tr", m.rise_time), ("os", m.overshoot),
+                         ("ess", m.steady_state_error)):
+        v = np.where(np.isnan(values), np.inf, values)
+        v = np.where(div[:, None], np.inf, v)
+        for j in range(2):
+            out[f"{name}_link{j + 1}"] = v[:, j]
+    return out
+
+
+def _window_rms(resp: Response, after: float) -> tuple[np.ndarray, np.ndarray]:
+    keep = resp.t >= after - 1e-9
+    e = resp.error[:, keep]
+    rms = np.sqrt((e ** 2).mean(axis=1))
+    peak = np.abs(e).max(axis=1)
+    div = np.asarray(resp.diverged)[:, None]
+    return np.where(div, np.inf, rms), np.where(div, np.inf, peak)
+
+
+def _fourier_columns(resp: Response, after: float) -> dict:
+    rms, peak = _window_rms(resp, after)
+    out = {"fourier_status": np.where(resp.diverged, "diverged", "tracking")}
+    for j in range(2):
+        out[f"rms_link{j + 1}"] = rms[:, j]
+    for j in range(2):
+        out[f"max_link{j + 1}"] = peak[:, j]
+    return out
+
+
+def robustness_cells(designs: pd.DataFrame, protocol: Protocol, cells, controllers=CONTROLLERS) -> pd.DataFrame:
+    """Step and Eq 12 metrics of each controller on plants with the given (mass, length) errors.
+
+    Each controller keeps the nominal model; all cells run as one population per
+    controller and reference (one arm per loop).
+
+    Parameters
+    ----------
+    designs : pandas.DataFrame
+        See :func:`design_controller`.
+    protocol : Protocol
+        Plant integrator, step duration, ``trajectory_duration``, ``transient`` and every metric convention.
+    cells : array_like, shape (n, 2)
+        Pairs ``(mass_error, length_error)``, each > -1.
+    controllers : sequence of str, optional
+        Names in ``designs`` (default :data:`CONTROLLERS`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller and cell: controller, mass_error, length_error,
+        inertia_scale, step_status, fod, ts/tr/os/ess per link (``os`` in %), fourier_status,
+        rms_link1/2 and max_link1/2 (tracking error in rad after ``protocol.transient``).
+        No NaN: see the module docstring.
+    """
+    cells = finite_array("cells", cells)
+    if cells.ndim != 2 or cells.shape[1] != 2 or cells.shape[0] == 0 or np.any(cells <= -1.0):
+        raise ValueError(f"cells must be a non-empty (n, 2) array of (mass_error, length_error) > -1; "
+                         f"got shape {cells.shape}")
+    arms = [TwoLinkArm().perturbed(length_error=float(le), mass_error=float(me)) for me, le in cells]
+    plant = protocol.plant(arms)
+    frames = []
+    for name in controllers:
+        ctrl = design_controller(designs, name, protocol, len(arms))
+        st = closed_loop(ctrl, plant, step(), protocol.duration)
+        fo = closed_loop(ctrl, plant, fourier(**protocol.fourier), protocol.trajectory_duration)
+        frames.append(pd.DataFrame({"controller": name, "mass_error": cells[:, 0], "length_error": cells[:, 1],
+                                    "inertia_scale": inertia_scale(cells[:, 0], cells[:, 1]),
+                                    **_step_columns(st, protocol), **_fourier_columns(fo, protocol.transient)}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def surfaces(designs: pd.DataFrame, protocol: Protocol, mass_errors=DEFAULT_ERRORS, length_errors=DEFAULT_ERRORS,
+             controllers=CONTROLLERS) -> pd.DataFrame:
+    """:func:`robustness_cells` on every pair of :func:`error_grid` (default 17 x 17, -60 % to +100 %)."""
+    grid = error_grid(mass_errors, length_errors)
+    return robustness_cells(designs, protocol, grid[["mass_error", "length_error"]].to_numpy(), controllers)
+
+
+def surface_matrix(frame: pd.DataFrame, controller: str, column: str) -> pd.DataFrame:
+    """One column of :func:`surfaces` as a matrix: rows mass error, columns length error (both in %).
+
+    Raises
+    ------
+    ValueError
+        If ``frame`` holds no row of ``controller`` or no ``column``.
+    """
+    if column not in frame:
+        raise ValueError(f"column must be a column of frame; got {column!r}")
+    g = frame[frame["controller"] == controller]
+    if g.empty:
+        raise ValueError(f"frame holds no row for controller {controller!r}")
+    out = g.pivot(index="mass_error", columns="length_error", values=column)
+    out.index = np.round(100 * out.index.to_numpy(), 6)
+    out.columns = np.round(100 * out.columns.to_numpy(), 6)
+    out.index.name, out.columns.name = "mass error (%)", "length error (%)"
+    return out
+
+
+def _reference(name: str, protocol: Protocol):
+    if name == "step":
+        return step(), protocol.duration
+    if name == "fourier":
+        return fourier(**protocol.fourier), protocol.trajectory_duration
+    raise ValueError(f"reference must be 'step' or 'fourier'; got {name!r}")
+
+
+def _tail_start(name: str, window: float, duration: float, protocol: Protocol) -> float:
+    window = positive_scalar(name, window)
+    if window > duration:
+        raise ValueError(f"{name} must be at most the run's duration {duration}; got {window}")
+    return round((duration - window) / protocol.Ts) * protocol.Ts
+
+
+def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rate_ratio: float = 0.0, replicates: int = 5,
+                seed: int = 0, reference: str = "step", window: float = 2.0, controllers=CONTROLLERS) -> pd.DataFrame:
+    """Each controller on the nominal plant with white Gaussian noise on the measured state.
+
+    The angles are measured with standard deviation ``sigma`` (rad) and the rates with
+    ``rate_ratio * sigma`` (rad/s).  All levels and replicates run as one population
+    per controller, with one :class:`~tsompc.disturbances.MeasurementNoise` of the given
+    ``seed``: every controller sees the same realisation in the same row.
+
+    Parameters
+    ----------
+    designs, protocol
+        As for :func:`robustness_cells`.
+    sigmas : array_like
+        Noise levels on the angles, >= 0 (rad).
+    rate_ratio : float, optional
+        Standard deviation of the rate noise per unit of ``sigma`` (1/s, default 0: exact rates).
+    replicates : int, optional
+        Independent realisations per level (default 5).
+    seed : int, optional
+        Seed of the noise generator (default 0).
+    reference : {"step", "fourier"}, optional
+        The unit step (``protocol.duration``; FoD and step metrics reported) or Eq 12
+        (``protocol.trajectory_duration``).
+    window : float, optional
+        The RMS errors and torques are taken over the last ``window`` seconds (default 2.0).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller, level and replicate: controller, sigma, sigma_rate, replicate,
+        status (step_status or fourier_status), fod (step only, inf otherwise), rms_link1/2
+        (true angle error, rad), max_link1/2, u_rms_link1/2 (N m), over the window.
+    """
+    s = finite_array("sigmas", sigmas)
+    if s.ndim != 1 or s.size == 0 or np.any(s < 0.0):
+        raise ValueError(f"sigmas must be a non-empty 1-D array of numbers >= 0; got {sigmas!r}")
+    rate_ratio = nonnegative_scalar("rate_ratio", rate_ratio)
+    replicates = positive_int("replicates", replicates)
+    ref, duration = _reference(reference, protocol)
+    after = _tail_start("window", window, duration, protocol)
+    sig = np.repeat(s, replicates)
+    S = np.c_[sig, sig, rate_ratio * sig, rate_ratio * sig]
+    noise = MeasurementNoise(S, seed=seed)
+    frames = []
+    for name in controllers:
+        ctrl = design_controller(designs, name, protocol, sig.size)
+        resp = closed_loop(ctrl, protocol.plant(), ref, duration, noise=noise)
+        frames.append(_tail_frame(resp, protocol, reference, after, {
+            "controller": name, "sigma": sig, "sigma_rate": rate_ratio * sig,
+            "replicate": np.tile(np.arange(replicates), s.size)}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def _tail_frame(resp: Response, protocol: Protocol, reference: str, after: float, labels: dict) -> pd.DataFrame:
+    cols = dict(labels)
+    if reference == "step":
+        sc = _step_columns(resp, protocol)
+        cols["status"], cols["fod"] = sc["step_status"], sc["fod"]
+    else:
+        cols["status"] = np.where(resp.diverged, "diverged", "tracking")
+        cols["fod"] = np.full(len(resp), np.inf)
+    rms, peak = _window_rms(resp, after)
+    keep = resp.t[:-1] >= after - 1e-9
+    u_rms = np.sqrt((resp.u[:, keep] ** 2).mean(axis=1))
+    for j in range(2):
+        cols[f"rms_link{j + 1}"] = rms[:, j]
+    for j in range(2):
+        cols[f"max_link{j + 1}"] = peak[:, j]
+    for j in range(2):
+        cols[f"u_rms_link{j + 1}"] = np.where(resp.diverged, np.inf, u_rms[:, j])
+    return pd.DataFrame(cols)
+
+
+def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, at: float = 1.0,
+                      reference: str = "step", window: float = 1.0, controllers=CONTROLLERS) -> pd.DataFrame:
+    """Each controller on the nominal plant with a step load torque from ``at`` seconds on.
+
+    The load (:class:`~tsompc.disturbances.StepTorque`) acts on both joints; all
+    amplitudes run as one population per controller.  The deviation is the difference
+    between the loaded and the unloaded response of the same controller.
+
+    Parameters
+    ----------
+    designs, protocol
+        As for :func:`robustness_cells`.
+    amplitudes : array_like, shape (n,) or (n, 2)
+        Load torques in N m, the same on both joints or one per joint.
+    at : float, optional
+        Onset in s, >= 0 and before the end of the run (default 1.0; 0 is a constant bias).
+    reference : {"step", "fourier"}, optional
+    window : float, optional
+        The offset is the mean deviation over the last ``window`` seconds (default 1.0).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller and amplitude: controller, load_link1/2 (N m), status, fod
+        (step only), peak_dev_link1/2 (largest ``|q - q_unloaded|`` from ``at`` on, rad),
+        offset_link1/2 (mean ``q_unloaded - q`` over the window, rad), u_rms_link1/2 over the window.
+    """
+    A = finite_array("amplitudes", amplitudes)
+    if A.ndim == 1:
+        A = np.c_[A, A]
+    if A.ndim != 2 or A.shape[1] != 2 or A.shape[0] == 0:
+        raise ValueError(f"amplitudes must be (n,) or (n, 2) torques in N m; got shape {np.shape(amplitudes)}")
+    ref, duration = _reference(reference, protocol)
+    at = nonnegative_scalar("at", at)
+    if at >= duration:
+        raise ValueError(f"at must be before the end of the run, {duration} s; got {at}")
+    after = _tail_start("window", window, duration, protocol)
+    load = StepTorque(A, at=at)
+    frames = []
+    for name in controllers:
+        ctrl = design_controller(designs, name, protocol, A.shape[0])
+        plant = protocol.plant()
+        base = closed_loop(ctrl, plant, ref, duration)
+        resp = closed_loop(ctrl, plant, ref, duration, disturbance=load)
+        df = _tail_frame(resp, protocol, reference, after, {"controller": name, "load_link1": A[:, 0],
+                                                            "load_link2": A[:, 1]})
+        dev = base.q - resp.q
+        on = resp.t >= at - 1e-9
+        tail = resp.t >= after - 1e-9
+        bad = np.asarray(resp.diverged | base.diverged)[:, None]
+        peak = np.where(bad, np.inf, np.abs(dev[:, on]).max(axis=1))
+        offset = np.where(bad, np.inf, dev[:, tail].mean(axis=1))
+        for j in range(2):
+            df[f"peak_dev_link{j + 1}"] = peak[:, j]
+        for j in range(2):
+            df[f"offset_link{j + 1}"] = offset[:, j]
+        frames.append(df.drop(columns=[c for c in df if c.startswith(("rms_", "max_"))]))
+    return pd.concat(frames, ignore_index=True)
