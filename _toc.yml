@@ -14,5 +14,6 @@ chapters:
 - file: book/11_landscape
 - file: book/12_errata
 - file: book/14_robustness_maps
+- file: book/15_nmpc
 - file: book/16_reproduce
 - file: book/references
