@@ -13,6 +13,7 @@ chapters:
 - file: book/10_cost
 - file: book/11_landscape
 - file: book/12_errata
+- file: book/13_factorial
 - file: book/14_robustness_maps
 - file: book/15_nmpc
 - file: book/16_reproduce

@@ -147,3 +147,62 @@ def test_book_data_trials_are_reproduced_from_their_seeds(controller):
     assert res.f == row["fod"] and res.n_evals == row["n_evals"]
     hist = conv[(conv["controller"] == controller) & (conv["trial"] == row["trial"])]["best_fod"].to_numpy()
     np.testing.assert_array_equal(res.history, hist)
+
+
+# --------------------------------------------------------------------------------------
+# the factorial study subcommand
+# --------------------------------------------------------------------------------------
+
+STUDY_SMALL = ["--seeds", "2", "--n-agents", "4", "--n-iter", "2", "--seed", "3", "--optimizers", "tso", "gwo",
+               "--controllers", "ctc"]
+
+
+def test_study_writes_resumes_and_stamps_provenance(tmp_path):
+    out = tmp_path / "s"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["study", "--out", str(out), *STUDY_SMALL]) == 0
+    assert "study" in err.getvalue() and "4/4" in err.getvalue() and "4 runs in" in err.getvalue()
+    runs = pd.read_csv(out / "study.csv")
+    assert {"optimizer", "controller", "seed", "fod", "replicate", "budget"} <= set(runs.columns)
+    assert len(runs) == 4 and set(runs["budget"]) == {8}
+    assert len(pd.read_csv(out / "study_convergence.csv")) == 4 * 2
+    first = (out / "study.csv").read_bytes()
+    # resume with one more seed: only the two new runs are made, the old rows are kept byte for byte
+    assert main(["study", "--out", str(out), *STUDY_SMALL[2:], "--seeds", "3", "--no-progress"]) == 0
+    runs3 = pd.read_csv(out / "study.csv")
+    assert len(runs3) == 6
+    pd.testing.assert_frame_equal(runs3[runs3["replicate"] < 2].reset_index(drop=True), runs)
+    record = json.loads((out / "study_provenance.json").read_text())
+    protocol = Protocol(n_agents=4, n_iter=2, root_seed=3)
+    assert record["config_id"] == config_id(protocol) and record["protocol"] == protocol.to_dict()
+    assert record["budget"] == 8 and record["seeds"] == 3 and record["optimizers"] == ["tso", "gwo"]
+    assert [s["runs_total_after"] for s in record["sessions"]] == [4, 6]
+    assert record["sessions"][0]["command"][:4] == ["python", "-m", "tsompc", "study"]
+    assert set(record["sessions"][1]["git"]) == {"commit", "dirty"} and "numpy" in record["versions"]
+    assert first.splitlines()[0] == (out / "study.csv").read_bytes().splitlines()[0]
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--seeds", "0"], "--seeds must be an integer >= 1"),
+    (["--jobs", "0"], "--jobs must be an integer >= 1"),
+    (["--budget", "0"], "--budget must be an integer >= 1"),
+    (["--n-agents", "1"], "n_agents must be an integer >= 2"),
+])
+def test_study_bad_arguments_exit_with_status_2(args, match, tmp_path, capsys):
+    assert main(["study", "--out", str(tmp_path), *args]) == 2
+    assert match in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.csv"))
+
+
+def test_study_refuses_an_unknown_optimizer(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["study", "--out", str(tmp_path), "--optimizers", "pso"])
+    assert exc.value.code == 2 and "invalid choice: 'pso'" in capsys.readouterr().err
+
+
+def test_study_refuses_to_mix_budgets_in_one_directory(tmp_path, capsys):
+    assert main(["study", "--out", str(tmp_path), *STUDY_SMALL, "--seeds", "1", "--no-progress"]) == 0
+    assert main(["study", "--out", str(tmp_path), *STUDY_SMALL, "--seeds", "1", "--budget", "5",
+                 "--no-progress"]) == 2
+    assert "holds runs of another protocol or budget" in capsys.readouterr().err

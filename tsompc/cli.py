@@ -10,6 +10,14 @@ and ``root_seed``.  The same options give byte-identical CSV files on every run,
 whatever ``--jobs`` and ``--backend`` are.
 
 A progress bar of the tuning trials goes to stderr (``--no-progress`` turns it off).
+
+``study`` runs the factorial study of :mod:`tsompc.study` (every optimizer x both
+controllers x ``--seeds`` replicates at one evaluation budget) and writes
+``DIR/study.csv`` (one row per run), ``DIR/study_convergence.csv`` and
+``DIR/study_provenance.json``.  It is resumable: runs already in ``DIR/study.csv`` are
+skipped, and both CSV files are rewritten atomically after every finished run::
+
+    python -m tsompc study --out book/data --seeds 30 --jobs 2
 """
 
 from __future__ import annotations
@@ -112,12 +120,34 @@ def _parser() -> argparse.ArgumentParser:
                      help="tune on the paper's simulator (default: Euler plant and model) or on the accurate "
                           "plant (Dormand-Prince, exact ZOH model)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+
+    st = sub.add_parser("study", help="the factorial study: every optimizer x both controllers, many seeds",
+                        description="Tune every controller with every optimizer from --seeds seeds at one "
+                                    "evaluation budget; resumable (runs already in DIR/study.csv are skipped).")
+    st.add_argument("--out", type=Path, required=True, help="output directory (study.csv, study_convergence.csv, "
+                                                            "study_provenance.json)")
+    st.add_argument("--seeds", type=int, default=30, help="replicates per optimizer and controller (default 30)")
+    st.add_argument("--jobs", type=int, default=1, help="parallel loky workers (default 1)")
+    st.add_argument("--optimizers", nargs="+", default=list(STUDY_OPTIMIZERS), choices=STUDY_OPTIMIZERS,
+                    metavar="NAME", help=f"subset of {' '.join(STUDY_OPTIMIZERS)} (default all)")
+    st.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
+                    metavar="NAME", help="subset of ctc mpc (default both)")
+    st.add_argument("--budget", type=int, default=None, help="objective evaluations per run "
+                                                             "(default n_agents x n_iter = 1500)")
+    st.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
+    st.add_argument("--n-iter", type=int, default=None, help="iterations of each optimizer's schedule (default 50)")
+    st.add_argument("--seed", type=int, default=None, help="root seed (default 2022)")
+    st.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
 def main(argv=None) -> int:
     """Entry point of ``python -m tsompc`` and of the ``tsompc`` script; returns the exit status."""
     args = _parser().parse_args(argv)
+    if args.command == "study":
+        return _study(args, argv)
     from .experiments import Protocol, reproduce
 
     changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
@@ -140,4 +170,41 @@ def main(argv=None) -> int:
                         jobs=args.jobs, backend=args.backend, elapsed=elapsed, git=checkout)
     (Path(args.out) / "provenance.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
     print(f"wrote {len(paths) + 1} files to {args.out} in {elapsed:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _study(args, argv) -> int:
+    from .experiments import Protocol
+    from .study import provenance_record, read_provenance, run_study
+
+    changes = {k: v for k, v in (("n_agents", args.n_agents), ("n_iter", args.n_iter), ("root_seed", args.seed))
+               if v is not None}
+    try:
+        protocol = Protocol(**changes)
+        if args.seeds < 1:
+            raise ValueError(f"--seeds must be an integer >= 1; got {args.seeds}")
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be an integer >= 1; got {args.jobs}")
+        if args.budget is not None and args.budget < 1:
+            raise ValueError(f"--budget must be an integer >= 1; got {args.budget}")
+        previous = read_provenance(args.out)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    checkout = git_commit()
+    t0 = time.perf_counter()
+    try:
+        runs, _ = run_study(protocol, optimizers=args.optimizers, controllers=args.controllers, seeds=args.seeds,
+                            budget=args.budget, jobs=args.jobs, out=args.out, progress=not args.no_progress)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    elapsed = time.perf_counter() - t0
+    budget = int(runs["budget"].iloc[0]) if len(runs) else protocol.n_agents * protocol.n_iter
+    command = ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)]
+    record = provenance_record(protocol, budget=budget, seeds=args.seeds, optimizers=args.optimizers,
+                               controllers=args.controllers, argv=command, jobs=args.jobs, elapsed=elapsed,
+                               git=checkout, previous=previous, n_runs=len(runs))
+    (Path(args.out) / "study_provenance.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    print(f"{len(runs)} runs in {args.out / 'study.csv'} ({elapsed:.1f} s)", file=sys.stderr)
     return 0

@@ -1,0 +1,336 @@
+"""Tests of tsompc.study: seeds, the evaluation budget, resumability, the statistics (Holm,
+A12, quantiles with inf, the rank decomposition) and that rows of book/data/study.csv are
+reproduced from their own seeds."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats
+
+from tsompc import study
+from tsompc.experiments import Protocol, config_id, ctc_objective, mpc_objective, tune
+from tsompc.optim import make_optimizer
+from tsompc.study import (
+    STUDY_CONTROLLERS,
+    STUDY_OPTIMIZERS,
+    a12,
+    capped_best,
+    controller_effect,
+    curve_bands,
+    holm,
+    inf_quantile,
+    load_runs,
+    pairwise,
+    rank_anova,
+    run_one,
+    run_seed,
+    run_study,
+    summary,
+)
+
+BOOK_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
+TINY = Protocol(n_agents=4, n_iter=3, root_seed=5)
+
+
+# --------------------------------------------------------------------------------------
+# seeds and the budget
+# --------------------------------------------------------------------------------------
+
+def test_run_seed_is_the_seed_sequence_of_its_own_key():
+    s = np.random.SeedSequence(2022, spawn_key=(STUDY_OPTIMIZERS.index("hho"), 1, 7)).generate_state(1, np.uint32)
+    assert run_seed(2022, "hho", "mpc", 7) == int(s[0])
+    seeds = {run_seed(2022, o, c, r) for o in STUDY_OPTIMIZERS for c in STUDY_CONTROLLERS for r in range(30)}
+    assert len(seeds) == len(STUDY_OPTIMIZERS) * len(STUDY_CONTROLLERS) * 30
+
+
+@pytest.mark.parametrize("args, match", [
+    ((2022, "pso", "ctc", 0), "optimizer must be one of tso"),
+    ((2022, "tso", "pid", 0), "controller must be one of ctc, mpc"),
+    ((2022, "tso", "ctc", -1), "replicate must be an integer >= 0"),
+    ((-3, "tso", "ctc", 0), "root_seed must be an integer >= 0"),
+])
+def test_run_seed_rejects_bad_keys(args, match):
+    with pytest.raises(ValueError, match=match):
+        run_seed(*args)
+
+
+def test_capped_best_takes_the_first_budget_evaluations():
+    v = [np.inf, 3.0, 1.0, np.nan, 0.5, 1.0]
+    assert capped_best(v, 3) == (2, 1.0)
+    assert capped_best(v, 6) == (4, 0.5)
+    assert capped_best(v, 100) == (4, 0.5)
+    assert capped_best([np.inf, np.nan], 2) == (-1, np.inf)
+    assert capped_best([2.0, 1.0, 1.0], 3) == (1, 1.0)          # the first of equal values
+    with pytest.raises(ValueError, match="budget must be an integer >= 1"):
+        capped_best(v, 0)
+
+
+def test_a_candidates_fod_does_not_depend_on_its_batch():
+    """What makes the cut exact: the row values of one batch equal those of its parts."""
+    rng = np.random.default_rng(1)
+    short = Protocol(duration=1.0)
+    for kind, f in (("ctc", ctc_objective(short)), ("mpc", mpc_objective(short))):
+        lb, ub = short.bounds(kind)
+        X = lb + (ub - lb) * rng.random((6, 4))
+        np.testing.assert_array_equal(f(X), np.concatenate([f(X[:2]), f(X[2:5]), f(X[5:])]))
+
+
+def test_an_uncut_run_is_the_tuning_of_experiments_tune():
+    row, curve = run_one("tso", "ctc", 2, TINY)
+    res = tune("ctc", "tso", TINY, run_seed(TINY.root_seed, "tso", "ctc", 2))
+    assert row["budget"] == row["nfev"] == row["nfev_full"] == 12
+    assert row["fod"] == row["fod_full"] == res.f
+    np.testing.assert_array_equal([row["p1"], row["p2"], row["p3"], row["p4"]], res.x)
+    np.testing.assert_array_equal(curve["best_fod"].to_numpy(), res.history)
+    np.testing.assert_array_equal(curve["n_evals"].to_numpy(), [4, 8, 12])
+
+
+@pytest.mark.parametrize("optimizer, budget", [("hho", 9), ("mo", 13), ("sbo", 10)])
+def test_the_cut_equals_an_optimizer_stopped_at_the_budget(optimizer, budget):
+    """Run the optimizer by ask/tell and stop it once it has spent ``budget`` evaluations,
+    evaluating only the rows of the last batch that fit: the best found equals the row's fod."""
+    row, curve = run_one(optimizer, "ctc", 1, TINY, budget=budget, curve_step=1)
+    f = ctc_objective(TINY)
+    lb, ub = TINY.bounds("ctc")
+    opt = make_optimizer(optimizer, lb, ub, n_agents=TINY.n_agents, n_iter=TINY.n_iter,
+                         seed=run_seed(TINY.root_seed, optimizer, "ctc", 1))
+    spent, best, trace = 0, np.inf, []
+    while spent < budget:
+        X = opt.ask()
+        take = X[: budget - spent]
+        v = f(take)
+        for value in v:
+            best = min(best, value if np.isfinite(value) else np.inf)
+            trace.append(best)
+        spent += take.shape[0]
+        opt.tell(X, np.concatenate([v, np.full(X.shape[0] - take.shape[0], np.inf)]))
+    assert row["nfev"] == budget and row["nfev_full"] > budget
+    assert row["fod"] == best and row["fod_full"] <= row["fod"]
+    np.testing.assert_array_equal(curve["best_fod"].to_numpy(), trace)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"optimizer": "pso"}, "optimizer must be one of"),
+    ({"controller": "lqr"}, "controller must be one of ctc, mpc"),
+    ({"budget": 0}, "budget must be an integer >= 1"),
+    ({"curve_step": 0}, "curve_step must be an integer >= 1"),
+    ({"protocol": {"n_agents": 4}}, "protocol must be a tsompc.experiments.Protocol"),
+])
+def test_run_one_rejects_bad_arguments(kwargs, match):
+    args = {"optimizer": "tso", "controller": "ctc", "replicate": 0, "protocol": TINY, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        run_one(**args)
+
+
+# --------------------------------------------------------------------------------------
+# the study runner
+# --------------------------------------------------------------------------------------
+
+def test_run_study_resumes_without_recomputing(tmp_path, monkeypatch):
+    kw = {"optimizers": ["tso", "random"], "controllers": ["ctc"], "seeds": 2}
+    full, curves = run_study(TINY, out=tmp_path / "a", **kw)
+    assert len(full) == 4 and len(curves) == 4 * 3
+    assert list(full["optimizer"]) == ["tso", "tso", "random", "random"]
+    # an interrupted study: drop one row, then resume
+    b = tmp_path / "b"
+    b.mkdir()
+    full.drop(index=3).to_csv(b / "study.csv", index=False, lineterminator="\n")
+    calls = []
+    original = study.run_one
+    monkeypatch.setattr(study, "run_one", lambda *a, **k: calls.append(a[:3]) or original(*a, **k))
+    resumed, _ = run_study(TINY, out=b, **kw)
+    assert calls == [("random", "ctc", 1)]
+    assert (b / "study.csv").read_bytes() == (tmp_path / "a" / "study.csv").read_bytes()
+    pd.testing.assert_frame_equal(resumed, full)
+    # a finished study is not recomputed at all
+    calls.clear()
+    run_study(TINY, out=b, **kw)
+    assert calls == [] and not list(b.glob("*.tmp"))
+
+
+def test_run_study_refuses_to_mix_protocols(tmp_path):
+    run_study(TINY, optimizers=["random"], controllers=["ctc"], seeds=1, out=tmp_path)
+    with pytest.raises(ValueError, match="holds runs of another protocol or budget"):
+        run_study(TINY, optimizers=["random"], controllers=["ctc"], seeds=1, out=tmp_path, budget=8)
+    with pytest.raises(ValueError, match="holds runs of another protocol or budget"):
+        run_study(TINY.replace(root_seed=6), optimizers=["random"], controllers=["ctc"], seeds=1, out=tmp_path)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"optimizers": ["pso"]}, "optimizers must be one of"),
+    ({"controllers": ["pid"]}, "controllers must be one of ctc, mpc"),
+    ({"optimizers": []}, "must each name at least one entry"),
+    ({"seeds": 0}, "seeds must be an integer >= 1"),
+    ({"jobs": 0}, "jobs must be an integer >= 1"),
+    ({"budget": -5}, "budget must be an integer >= 1"),
+    ({"optimizers": ["tso", "de"]}, "n_agents must be an integer >= 5"),
+])
+def test_run_study_rejects_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        run_study(TINY, **kwargs)
+
+
+def test_load_runs_rejects_other_files(tmp_path):
+    pd.DataFrame({"optimizer": ["tso"], "fod": [1.0]}).to_csv(tmp_path / "x.csv", index=False)
+    with pytest.raises(ValueError, match="is not a study file"):
+        load_runs(tmp_path / "x.csv")
+
+
+# --------------------------------------------------------------------------------------
+# statistics
+# --------------------------------------------------------------------------------------
+
+def test_holm_hand_example():
+    # sorted: 0.005*4 = 0.02, 0.01*3 = 0.03, 0.03*2 = 0.06, 0.04*1 = 0.04 -> raised to 0.06
+    np.testing.assert_allclose(holm([0.01, 0.04, 0.03, 0.005]), [0.03, 0.06, 0.06, 0.02])
+    np.testing.assert_allclose(holm([0.5, 0.6]), [1.0, 1.0])                  # capped at 1
+    np.testing.assert_allclose(holm([0.02]), [0.02])
+    assert holm([]).size == 0
+
+
+@given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=20))
+@settings(max_examples=60, deadline=None)
+def test_holm_is_monotone_between_raw_and_bonferroni(p):
+    p = np.array(p)
+    adj = holm(p)
+    assert np.all(adj >= p - 1e-15) and np.all(adj <= np.minimum(1.0, p.size * p) + 1e-15)
+    order = np.argsort(p, kind="stable")
+    assert np.all(np.diff(adj[order]) >= 0)
+
+
+@pytest.mark.parametrize("bad", [[0.1, 1.2], [np.nan], [[0.1, 0.2]], [-0.1]])
+def test_holm_rejects_non_probabilities(bad):
+    with pytest.raises(ValueError, match=r"pvalues must be a 1-D array of numbers in \[0, 1\]"):
+        holm(bad)
+
+
+def test_a12_hand_examples_and_inf():
+    assert a12([1.0, 2.0], [2.0, 3.0]) == 0.875            # 3 wins and one tie of 4 pairs
+    assert a12([np.inf], [np.inf]) == 0.5
+    assert a12([1.0], [np.inf]) == 1.0 and a12([np.inf, np.inf], [7.0]) == 0.0
+    with pytest.raises(ValueError, match="samples must be non-empty 1-D arrays"):
+        a12([], [1.0])
+
+
+@given(st.lists(st.sampled_from([0.1, 0.2, 0.3, 1.0, np.inf]), min_size=1, max_size=12),
+       st.lists(st.sampled_from([0.1, 0.2, 0.5, 1.0, np.inf]), min_size=1, max_size=12))
+@settings(max_examples=60, deadline=None)
+def test_a12_is_one_minus_the_normalised_mann_whitney_u(x, y):
+    big = 1e9
+    u = stats.mannwhitneyu(np.where(np.isinf(x), big, x), np.where(np.isinf(y), big, y)).statistic
+    assert a12(x, y) == pytest.approx(1.0 - u / (len(x) * len(y)), abs=1e-12)
+    assert a12(x, y) + a12(y, x) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_inf_quantile():
+    v = [3.0, np.inf, 1.0, 2.0]
+    assert inf_quantile(v, 0.5) == 2.5 and inf_quantile(v, 0.75) == np.inf and inf_quantile(v, 0.0) == 1.0
+    assert inf_quantile([np.inf, np.nan], 0.5) == np.inf
+    with pytest.raises(ValueError, match=r"q must be a number in \[0, 1\]"):
+        inf_quantile(v, 1.5)
+    with pytest.raises(ValueError, match="values must not be empty"):
+        inf_quantile([], 0.5)
+
+
+@given(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=30), st.floats(0.0, 1.0))
+@settings(max_examples=60, deadline=None)
+def test_inf_quantile_is_numpys_on_finite_data(v, q):
+    assert inf_quantile(v, q) == pytest.approx(float(np.quantile(v, q)), rel=1e-12, abs=1e-9)
+
+
+def _synthetic(values: dict) -> pd.DataFrame:
+    rows = [{"optimizer": o, "controller": c, "replicate": r, "fod": f, "p1": 1.0, "p2": 2.0, "p3": 3.0, "p4": 4.0}
+            for (o, c), fs in values.items() for r, f in enumerate(fs)]
+    return pd.DataFrame(rows)
+
+
+def test_rank_anova_hand_example_with_a_pure_controller_effect():
+    runs = _synthetic({("tso", "ctc"): [1, 2], ("gwo", "ctc"): [1, 2], ("tso", "mpc"): [3, 4],
+                       ("gwo", "mpc"): [3, 4]})
+    a = rank_anova(runs).set_index("source")
+    # ranks 1.5 3.5 1.5 3.5 | 5.5 7.5 5.5 7.5: SS_total 40, SS_controller 32
+    assert a.loc["controller", "ss"] == 32.0 and a.loc["controller", "share"] == 0.8
+    assert a.loc["optimizer", "ss"] == 0.0 and a.loc["interaction", "ss"] == 0.0
+    assert a.loc["residual", "ss"] == 8.0
+    with pytest.raises(ValueError, match="needs a balanced design"):
+        rank_anova(runs.iloc[1:])
+
+
+def test_summary_pairwise_and_controller_effect_on_synthetic_runs():
+    rng = np.random.default_rng(3)
+    good, bad = rng.random(12), 5 + rng.random(12)
+    mpc = good.copy()
+    mpc[:3] = np.inf                                     # three failed runs
+    runs = _synthetic({("tso", "ctc"): bad, ("gwo", "ctc"): bad + 10, ("tso", "mpc"): mpc, ("gwo", "mpc"): mpc})
+    s = summary(runs).set_index(["controller", "optimizer"])
+    assert s.loc[("mpc", "tso"), "success_rate"] == 0.75 and s.loc[("ctc", "tso"), "success_rate"] == 1.0
+    assert s.loc[("ctc", "tso"), "median"] == pytest.approx(np.median(bad))
+    assert s.loc[("mpc", "tso"), "median"] == pytest.approx(inf_quantile(mpc, 0.5))
+    assert s.loc[("ctc", "tso"), "median_params"] == "kp1 = 1, kd1 = 2, kp2 = 3, kd2 = 4"
+    pw = pairwise(runs).set_index("controller")
+    assert pw.loc["ctc", "a12"] == 1.0 and bool(pw.loc["ctc", "significant"])
+    assert pw.loc["mpc", "a12"] == 0.5 and pw.loc["mpc", "p"] == 1.0 and not pw.loc["mpc", "significant"]
+    table, paired = controller_effect(runs)
+    t = table.set_index("optimizer")
+    assert t.loc["tso", "a12_mpc_beats_ctc"] == pytest.approx(0.75)   # the 3 inf lose to every CTC run
+    assert t.loc["gwo", "a12_mpc_beats_ctc"] == pytest.approx(0.75)
+    assert np.all(table["p_holm"] >= table["p"]) and paired["n"] == 2 and paired["median_shift"] < 0
+    vs = study.versus(runs).set_index("other")          # TSO-MPC against each CTC cell
+    assert vs.loc["tso", "a12"] == pytest.approx(0.75) and np.all(vs["p_holm"] >= vs["p"])
+    with pytest.raises(ValueError, match="runs hold no run of de with mpc"):
+        study.versus(runs, optimizer="de")
+    with pytest.raises(ValueError, match="against must be one of ctc, mpc"):
+        study.versus(runs, against="pid")
+    best = study.best_optimizers(runs).set_index("controller")
+    assert best.loc["ctc", "best"] == "tso" and best.loc["ctc", "beats"] == "gwo"
+    with pytest.raises(ValueError, match="runs lack the columns"):
+        summary(runs.drop(columns="fod"))
+
+
+def test_curve_bands():
+    curves = pd.DataFrame({"optimizer": "tso", "controller": "ctc", "replicate": [0, 1, 2, 0, 1, 2],
+                           "n_evals": [30, 30, 30, 60, 60, 60], "best_fod": [np.inf, 2.0, 1.0, 3.0, 2.0, 1.0]})
+    b = curve_bands(curves).set_index("n_evals")
+    assert b.loc[30, "median"] == 2.0 and b.loc[30, "upper"] == np.inf and b.loc[30, "success"] == pytest.approx(2 / 3)
+    assert (b.loc[60, "lower"], b.loc[60, "upper"]) == (1.5, 2.5)
+    with pytest.raises(ValueError, match="lower and upper must satisfy"):
+        curve_bands(curves, lower=0.8, upper=0.2)
+
+
+# --------------------------------------------------------------------------------------
+# the committed study
+# --------------------------------------------------------------------------------------
+
+def _book_runs() -> pd.DataFrame:
+    return load_runs(BOOK_DATA / "study.csv")
+
+
+def test_book_study_is_complete_and_of_the_default_protocol():
+    runs = _book_runs()
+    assert len(runs) == len(STUDY_OPTIMIZERS) * len(STUDY_CONTROLLERS) * 30
+    assert set(runs["config_id"]) == {config_id(Protocol())} and set(runs["budget"]) == {1500}
+    counts = runs.groupby(["optimizer", "controller"]).size()
+    assert counts.min() == counts.max() == 30
+    for _, r in runs.sample(5, random_state=0).iterrows():
+        assert r["seed"] == run_seed(2022, r["optimizer"], r["controller"], int(r["replicate"]))
+
+
+# three cheap CTC rows and one MPC row, fixed in advance
+SAMPLE = [("random", "ctc", 7), ("gwo", "ctc", 19), ("sbo", "ctc", 29), ("random", "mpc", 11)]
+
+
+@pytest.mark.parametrize("optimizer, controller, replicate", SAMPLE)
+def test_book_study_rows_are_reproduced_from_their_seeds(optimizer, controller, replicate):
+    runs = _book_runs()
+    stored = runs[(runs["optimizer"] == optimizer) & (runs["controller"] == controller)
+                  & (runs["replicate"] == replicate)].iloc[0]
+    row, _ = run_one(optimizer, controller, replicate, Protocol())
+    assert row["seed"] == stored["seed"]
+    assert row["fod"] == stored["fod"] and row["fod_full"] == stored["fod_full"]
+    assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
+    np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)],
+                                  stored[["p1", "p2", "p3", "p4"]].to_numpy(float))

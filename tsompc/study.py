@@ -1,0 +1,627 @@
+"""The factorial study (issue 6): every optimizer x both controllers, many seeds, one budget.
+
+    protocol = Protocol()                                        # §4.1, the paper's simulator
+    row, curve = run_one("tso", "mpc", 0, protocol)              # one run, from its own seed
+    runs, curves = run_study(protocol, seeds=30, jobs=2, out="results/study")
+    summary(runs); pairwise(runs); controller_effect(runs); rank_anova(runs)
+
+The paper changes the controller and the optimizer together (TSO-MPC against X-CTC).
+Here each of the :data:`STUDY_OPTIMIZERS` tunes each of the :data:`STUDY_CONTROLLERS`
+from ``seeds`` independent seeds under the same protocol, so that the two factors can be
+separated.
+
+**Budget.**  Every run is charged the same number of objective evaluations, ``budget``
+(default ``protocol.n_agents * protocol.n_iter`` = 1500, what TSO spends at the paper's
+30 agents x 50 iterations).  Each optimizer keeps the paper's configuration (30 agents,
+a schedule of 50 iterations) and is *cut at the budget*: the run's result is the best
+design among its first ``budget`` evaluations, in the order they were evaluated
+(:func:`capped_best`).  The optimizer's course up to that evaluation does not depend on
+what it would do later, and a candidate's FoD does not depend on the batch it is simulated
+in, so this is exactly the result of stopping the optimizer there.  HHO and MO, which
+spend about 1.7x and 1.5x TSO's evaluations in 50 iterations, are cut at about iteration
+29 and 33; SBO (31 batches of 30) loses its last 30 evaluations.  The full 50-iteration
+result is recorded too (``fod_full``, ``nfev_full``), so the cost of the cut can be read.
+
+**Seeds.**  Run ``replicate`` of ``(optimizer, controller)`` is seeded with
+``SeedSequence(root_seed, spawn_key=(i, j, replicate))`` (:func:`run_seed`), ``i`` and
+``j`` the positions in :data:`STUDY_OPTIMIZERS` and :data:`STUDY_CONTROLLERS`: a row can be
+recomputed from its own seed alone, whatever else was run, in whatever order.
+
+**Statistics.**  Unsettled designs have FoD = inf; every rank statistic here treats inf as
+the worst value (tied among themselves), quantiles are inf where they reach an inf
+(:func:`inf_quantile`), and the success rate is the fraction of runs with a finite FoD.
+Pairwise comparisons are two-sided Mann-Whitney U tests (independent seeds), with Holm's
+step-down correction (:func:`holm`) within each family, and the Vargha-Delaney effect size
+(:func:`a12`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from . import __version__
+from ._validation import positive_int
+
+__all__ = [
+    "STUDY_OPTIMIZERS", "STUDY_CONTROLLERS", "RUN_COLUMNS", "CURVE_COLUMNS", "run_seed", "capped_best",
+    "run_one", "run_study", "load_runs", "holm", "a12", "inf_quantile", "summary", "pairwise",
+    "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
+    "read_provenance",
+]
+
+#: The optimizers of the study: the paper's five and the three baselines, in this order (seeds depend on it).
+STUDY_OPTIMIZERS = ("tso", "gwo", "hho", "mo", "sbo", "random", "de", "cmaes")
+#: The controllers of the study (seeds depend on the order).
+STUDY_CONTROLLERS = ("ctc", "mpc")
+#: Columns of a run row (one line of ``study.csv``).
+RUN_COLUMNS = ("optimizer", "controller", "replicate", "seed", "budget", "fod", "success", "nfev",
+               "p1", "p2", "p3", "p4", "fod_full", "nfev_full", "nit_full", "config_id", "tsompc_version")
+#: Columns of a convergence row (one line of ``study_convergence.csv``).
+CURVE_COLUMNS = ("optimizer", "controller", "replicate", "n_evals", "best_fod")
+_KEY = ["optimizer", "controller", "replicate"]
+
+
+def _choice(name: str, value, allowed) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def _protocol(protocol):
+    from .experiments import Protocol
+
+    if protocol is None:
+        return Protocol()
+    if not isinstance(protocol, Protocol):
+        raise ValueError(f"protocol must be a tsompc.experiments.Protocol; got {type(protocol).__name__}")
+    return protocol
+
+
+def _budget(protocol, budget) -> int:
+    return protocol.n_agents * protocol.n_iter if budget is None else positive_int("budget", budget)
+
+
+def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int) -> int:
+    """The integer seed of one run: ``SeedSequence(root_seed, spawn_key=(i, j, replicate))``.
+
+    ``i`` and ``j`` are the positions of ``optimizer`` in :data:`STUDY_OPTIMIZERS` and of
+    ``controller`` in :data:`STUDY_CONTROLLERS`; the seed is the first uint32 of the sequence.
+    """
+    root = positive_int("root_seed", root_seed, minimum=0)
+    i = STUDY_OPTIMIZERS.index(_choice("optimizer", optimizer, STUDY_OPTIMIZERS))
+    j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
+    r = positive_int("replicate", replicate, minimum=0)
+    return int(np.random.SeedSequence(root, spawn_key=(i, j, r)).generate_state(1, np.uint32)[0])
+
+
+def capped_best(values, budget: int) -> tuple[int, float]:
+    """Index and value of the best among the first ``budget`` evaluations (inf if none is finite).
+
+    ``values`` are the objective values in evaluation order; NaN counts as inf; the first of
+    equal values wins (as the optimizers' own best-so-far).  Returns ``(-1, inf)`` when no
+    value among them is finite.
+    """
+    budget = positive_int("budget", budget)
+    v = np.asarray(values, dtype=float)[:budget]
+    v = np.where(np.isfinite(v), v, np.inf)
+    if v.size == 0 or not np.isfinite(v).any():
+        return -1, float("inf")
+    i = int(np.argmin(v))
+    return i, float(v[i])
+
+
+def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, budget: int | None = None,
+            curve_step: int | None = None) -> tuple[dict, pd.DataFrame]:
+    """Tune ``controller`` with ``optimizer`` from the seed of ``replicate``, cut at ``budget`` evaluations.
+
+    Parameters
+    ----------
+    optimizer : str
+        One of :data:`STUDY_OPTIMIZERS`.
+    controller : {"ctc", "mpc"}
+    replicate : int
+        Index of the run (>= 0); its seed is :func:`run_seed` of ``protocol.root_seed``.
+    protocol : Protocol, optional
+        The §4.1 protocol (default ``Protocol()``): agents, iterations, search box, every reading.
+    budget : int, optional
+        Objective evaluations charged to the run (default ``n_agents * n_iter``).
+    curve_step : int, optional
+        Spacing in evaluations of the convergence curve (default ``n_agents``).
+
+    Returns
+    -------
+    row : dict
+        The :data:`RUN_COLUMNS`: ``fod`` the best FoD within the budget, ``success`` whether it
+        is finite, ``nfev`` the evaluations counted (``min(budget, nfev_full)``), ``p1..p4`` its
+        parameters (``Q1, Q2, R1, R2`` or ``kp1, kd1, kp2, kd2``; NaN if none is finite), and the
+        uncut run's ``fod_full``, ``nfev_full``, ``nit_full``.
+    curve : DataFrame
+        :data:`CURVE_COLUMNS`: best FoD so far after ``curve_step, 2 curve_step, ...`` evaluations,
+        up to the budget.
+    """
+    from .experiments import config_id, ctc_objective, mpc_objective
+    from .optim import make_optimizer
+
+    _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
+    _choice("controller", controller, STUDY_CONTROLLERS)
+    protocol = _protocol(protocol)
+    budget = _budget(protocol, budget)
+    step = protocol.n_agents if curve_step is None else positive_int("curve_step", curve_step)
+    seed = run_seed(protocol.root_seed, optimizer, controller, replicate)
+    f = mpc_objective(protocol) if controller == "mpc" else ctc_objective(protocol)
+    lb, ub = protocol.bounds(controller)
+    opt = make_optimizer(optimizer, lb, ub, n_agents=protocol.n_agents, n_iter=protocol.n_iter, seed=seed)
+    xs, vs = [], []
+
+    def recorded(X):
+        v = np.asarray(f(X), dtype=float)
+        xs.append(np.array(X, dtype=float))
+        vs.append(v.copy())
+        return v
+
+    res = opt.optimize(recorded)
+    X, v = np.concatenate(xs), np.concatenate(vs)
+    i, best = capped_best(v, budget)
+    params = X[i] if i >= 0 else np.full(4, np.nan)
+    row = {"optimizer": optimizer, "controller": controller, "replicate": int(replicate), "seed": seed,
+           "budget": budget, "fod": best, "success": bool(np.isfinite(best)), "nfev": int(min(budget, v.size)),
+           **{f"p{k + 1}": float(params[k]) for k in range(4)},
+           "fod_full": float(res.f), "nfev_full": int(res.n_evals), "nit_full": int(res.nit),
+           "config_id": config_id(protocol), "tsompc_version": __version__}
+    clean = np.where(np.isfinite(v), v, np.inf)
+    running = np.minimum.accumulate(clean)
+    marks = np.arange(step, min(budget, v.size) + 1, step)
+    curve = pd.DataFrame({"optimizer": optimizer, "controller": controller, "replicate": int(replicate),
+                          "n_evals": marks, "best_fod": running[marks - 1]}, columns=list(CURVE_COLUMNS))
+    return row, curve
+
+
+def _atomic_csv(df: pd.DataFrame, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            df.to_csv(fh, index=False, lineterminator="\n")
+        os.chmod(tmp, 0o644)                         # mkstemp makes the file private
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _sorted(df: pd.DataFrame) -> pd.DataFrame:
+    o = {n: i for i, n in enumerate(STUDY_OPTIMIZERS)}
+    c = {n: i for i, n in enumerate(STUDY_CONTROLLERS)}
+    keys = [df["controller"].map(c), df["optimizer"].map(o), df["replicate"]]
+    extra = [df["n_evals"]] if "n_evals" in df else []
+    order = np.lexsort([k.to_numpy() for k in reversed(keys + extra)])
+    return df.iloc[order].reset_index(drop=True)
+
+
+def _append(df: pd.DataFrame, new: pd.DataFrame) -> pd.DataFrame:
+    return new.reset_index(drop=True) if df.empty else pd.concat([df, new], ignore_index=True)
+
+
+def load_runs(path) -> pd.DataFrame:
+    """Read a ``study.csv`` (one row per run, :data:`RUN_COLUMNS`) with FoD ``inf`` restored."""
+    df = pd.read_csv(path)
+    missing = [c for c in RUN_COLUMNS if c not in df]
+    if missing:
+        raise ValueError(f"{path} is not a study file: it lacks the columns {missing}")
+    return df
+
+
+def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_CONTROLLERS, seeds: int = 30,
+              budget: int | None = None, jobs: int = 1, out=None, progress: bool = False):
+    """Run every ``(optimizer, controller, replicate)`` not yet in ``out/study.csv``; return all runs.
+
+    Parameters
+    ----------
+    protocol : Protocol, optional
+        Default ``Protocol()``.
+    optimizers, controllers : sequence of str, optional
+        Subsets of :data:`STUDY_OPTIMIZERS` and :data:`STUDY_CONTROLLERS` (default all).
+    seeds : int, optional
+        Replicates per cell, ``0 .. seeds - 1`` (default 30).
+    budget : int, optional
+        Evaluations per run (default ``n_agents * n_iter``).
+    jobs : int, optional
+        Parallel workers (loky processes), >= 1 (default 1: in this process).
+    out : path, optional
+        Directory of ``study.csv`` and ``study_convergence.csv``.  Rows already there are kept
+        and not recomputed (they must come from the same protocol and budget); both files are
+        rewritten atomically after every finished run, sorted, so an interrupted study
+        resumes where it stopped and a finished one is byte-identical however it was run.
+    progress : bool, optional
+        A tqdm bar of finished runs on stderr.
+
+    Returns
+    -------
+    runs, curves : DataFrame
+        All rows (old and new) of the two files, sorted by controller, optimizer, replicate.
+    """
+    from tqdm.auto import tqdm
+
+    from .experiments import config_id
+
+    protocol = _protocol(protocol)
+    budget = _budget(protocol, budget)
+    opts = [_choice("optimizers", o, STUDY_OPTIMIZERS) for o in optimizers]
+    ctrls = [_choice("controllers", c, STUDY_CONTROLLERS) for c in controllers]
+    if not opts or not ctrls:
+        raise ValueError("optimizers and controllers must each name at least one entry")
+    seeds = positive_int("seeds", seeds)
+    jobs = positive_int("jobs", jobs)
+    from .optim import OPTIMIZERS
+
+    for o in opts:                                   # fail before the first run, not in the middle
+        positive_int("n_agents", protocol.n_agents, minimum=OPTIMIZERS[o].min_agents)
+    runs = pd.DataFrame(columns=list(RUN_COLUMNS))
+    curves = pd.DataFrame(columns=list(CURVE_COLUMNS))
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        if (out / "study.csv").exists():
+            runs = load_runs(out / "study.csv")
+            cid = config_id(protocol)
+            bad = runs[(runs["config_id"] != cid) | (runs["budget"] != budget)]
+            if len(bad):
+                raise ValueError(f"{out / 'study.csv'} holds runs of another protocol or budget "
+                                 f"(config_id {bad['config_id'].iloc[0]}, budget {bad['budget'].iloc[0]}; "
+                                 f"this study: {cid}, {budget}); use another --out")
+            if (out / "study_convergence.csv").exists():
+                curves = pd.read_csv(out / "study_convergence.csv")
+    done = set(zip(runs["optimizer"], runs["controller"], runs["replicate"].astype(int)))
+    # MPC runs cost several times a CTC run: start them first, to balance the workers
+    tasks = [(o, c, r) for c in sorted(ctrls, key=lambda c: c != "mpc") for o in opts for r in range(seeds)
+             if (o, c, r) not in done]
+    bar = tqdm(total=len(tasks), desc="study", unit="run", file=sys.stderr, disable=not progress)
+
+    def collect(results):
+        nonlocal runs, curves
+        for row, curve in results:
+            runs = _sorted(_append(runs, pd.DataFrame([row], columns=list(RUN_COLUMNS))))
+            curves = _sorted(_append(curves, curve))
+            if out is not None:
+                _atomic_csv(runs, out / "study.csv")
+                _atomic_csv(curves, out / "study_convergence.csv")
+            bar.update()
+
+    if jobs == 1 or len(tasks) <= 1:
+        collect(run_one(o, c, r, protocol, budget=budget) for o, c, r in tasks)
+    else:
+        from joblib import Parallel, delayed
+
+        collect(Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")(
+            delayed(run_one)(o, c, r, protocol, budget=budget) for o, c, r in tasks))
+    bar.close()
+    runs = runs.astype({"replicate": int, "seed": np.int64, "budget": int, "nfev": int, "nfev_full": int,
+                        "nit_full": int, "success": bool, "fod": float, "fod_full": float})
+    return runs, curves
+
+
+# ------------------------------------------------------------------------------------------
+# Statistics
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjusted p-values (Holm 1979), in the input order.
+
+    With the m p-values sorted ascending, ``p_(i)`` becomes ``max_{j <= i} min(1, (m - j + 1) p_(j))``;
+    rejecting where the adjusted value is ``<= alpha`` controls the family-wise error at ``alpha``.
+    NaN is not allowed.
+    """
+    p = np.asarray(pvalues, dtype=float)
+    if p.ndim != 1 or not np.all((p >= 0) & (p <= 1)):
+        raise ValueError(f"pvalues must be a 1-D array of numbers in [0, 1]; got {pvalues!r}")
+    m = p.size
+    order = np.argsort(p, kind="stable")
+    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def _ranked(values) -> np.ndarray:
+    """FoD values with NaN and inf replaced by one finite value above every finite one (the worst)."""
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1 or v.size == 0:
+        raise ValueError("samples must be non-empty 1-D arrays")
+    finite = np.isfinite(v)
+    top = np.max(v[finite]) if finite.any() else 0.0
+    return np.where(finite, v, abs(top) * 2.0 + 1.0)
+
+
+def _joint(x, y) -> tuple[np.ndarray, np.ndarray]:
+    """Two samples with their NaN and inf replaced by one common value above every finite one."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.ndim != 1 or y.ndim != 1 or x.size == 0 or y.size == 0:
+        raise ValueError("samples must be non-empty 1-D arrays")
+    both = _ranked(np.concatenate([x, y]))
+    return both[:x.size], both[x.size:]
+
+
+def a12(x, y) -> float:
+    """Vargha-Delaney effect size for minimisation: ``P(X < Y) + P(X = Y) / 2``.
+
+    The probability that a run from ``x`` has a smaller (better) FoD than one from ``y``;
+    0.5 is no effect, 0.56 / 0.64 / 0.71 (or their mirror images) are Vargha and Delaney's
+    (2000) small / medium / large.  inf (and NaN) is the worst value, tied with itself.
+    """
+    a, b = _joint(x, y)
+    less = (a[:, None] < b[None, :]).sum()
+    ties = (a[:, None] == b[None, :]).sum()
+    return float((less + 0.5 * ties) / (a.size * b.size))
+
+
+def inf_quantile(values, q) -> float:
+    """The ``q`` quantile (linear interpolation) with inf as the largest value.
+
+    inf wherever the interpolation touches an inf; NaN counts as inf.
+    """
+    v = np.sort(np.where(np.isfinite(np.asarray(values, dtype=float)), values, np.inf))
+    if v.size == 0:
+        raise ValueError("values must not be empty")
+    if not 0.0 <= q <= 1.0:
+        raise ValueError(f"q must be a number in [0, 1]; got {q!r}")
+    h = (v.size - 1) * q
+    lo, hi = int(np.floor(h)), int(np.ceil(h))
+    if not (np.isfinite(v[lo]) and np.isfinite(v[hi])):
+        return float("inf")
+    return float(v[lo] + (h - lo) * (v[hi] - v[lo]))
+
+
+def _check_runs(runs: pd.DataFrame) -> None:
+    missing = [c for c in ("optimizer", "controller", "replicate", "fod") if c not in runs]
+    if missing:
+        raise ValueError(f"runs lack the columns {missing}")
+
+
+def _ordered(values, order):
+    return [x for x in order if x in set(values)]
+
+
+def summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per controller and optimizer: n, success rate, median, quartiles and IQR of the FoD,
+    mean rank in the pooled sample (1 = best), and the median parameters of the successful runs."""
+    from .experiments import CTC_PARAMETERS, MPC_PARAMETERS
+
+    _check_runs(runs)
+    ranks = stats.rankdata(_ranked(runs["fod"].to_numpy(float)))
+    rows = []
+    for c in _ordered(runs["controller"], STUDY_CONTROLLERS):
+        for o in _ordered(runs["optimizer"], STUDY_OPTIMIZERS):
+            sel = ((runs["controller"] == c) & (runs["optimizer"] == o)).to_numpy()
+            if not sel.any():
+                continue
+            g = runs[sel]
+            v = g["fod"].to_numpy(float)
+            q1, med, q3 = (inf_quantile(v, q) for q in (0.25, 0.5, 0.75))
+            ok = g[np.isfinite(v)]
+            names = MPC_PARAMETERS if c == "mpc" else CTC_PARAMETERS
+            params = {n: (float(ok[f"p{k + 1}"].median()) if len(ok) else np.nan) for k, n in enumerate(names)}
+            rows.append({"controller": c, "optimizer": o, "n": int(sel.sum()), "success_rate": float(np.isfinite(v).mean()),
+                         "median": med, "q1": q1, "q3": q3, "iqr": q3 - q1 if np.isfinite(q3) else np.inf,
+                         "best": float(np.min(v)), "mean_rank": float(ranks[sel].mean()),
+                         "median_params": ", ".join(f"{n} = {params[n]:.4g}" for n in names)})
+    return pd.DataFrame(rows)
+
+
+def _mwu(x, y) -> float:
+    a, b = _joint(x, y)
+    if np.all(np.concatenate([a, b]) == a[0]):
+        return 1.0                                   # identical samples: no evidence of a difference
+    return float(stats.mannwhitneyu(a, b, alternative="two-sided", method="asymptotic").pvalue)
+
+
+def pairwise(runs: pd.DataFrame) -> pd.DataFrame:
+    """Every pair of optimizers within each controller: Mann-Whitney U, Holm, A12.
+
+    One Holm family per controller (28 pairs for 8 optimizers).  Columns: controller, a, b,
+    median_a, median_b, a12 (P(a beats b)), p, p_holm, significant (``p_holm <= 0.05``).
+    """
+    _check_runs(runs)
+    rows = []
+    for c in _ordered(runs["controller"], STUDY_CONTROLLERS):
+        g = runs[runs["controller"] == c]
+        opts = _ordered(g["optimizer"], STUDY_OPTIMIZERS)
+        fam = []
+        for i, a in enumerate(opts):
+            for b in opts[i + 1:]:
+                x = g.loc[g["optimizer"] == a, "fod"].to_numpy(float)
+                y = g.loc[g["optimizer"] == b, "fod"].to_numpy(float)
+                fam.append({"controller": c, "a": a, "b": b, "median_a": inf_quantile(x, 0.5),
+                            "median_b": inf_quantile(y, 0.5), "a12": a12(x, y), "p": _mwu(x, y)})
+        if fam:
+            adj = holm([r["p"] for r in fam])
+            for r, pa in zip(fam, adj):
+                rows.append({**r, "p_holm": float(pa), "significant": bool(pa <= 0.05)})
+    return pd.DataFrame(rows)
+
+
+def versus(runs: pd.DataFrame, optimizer: str = "tso", controller: str = "mpc", against: str = "ctc") -> pd.DataFrame:
+    """One cell against every optimizer's cell of the other controller (the paper's comparison).
+
+    The runs of ``(optimizer, controller)`` (default TSO-MPC) against those of each optimizer with
+    ``against`` (default the CTC): medians, ``a12`` (P(a run of the cell beats one of the other)),
+    the Mann-Whitney p and its Holm adjustment over the optimizers compared.
+    """
+    _check_runs(runs)
+    _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
+    _choice("controller", controller, STUDY_CONTROLLERS)
+    _choice("against", against, STUDY_CONTROLLERS)
+    x = runs.loc[(runs["optimizer"] == optimizer) & (runs["controller"] == controller), "fod"].to_numpy(float)
+    if x.size == 0:
+        raise ValueError(f"runs hold no run of {optimizer} with {controller}")
+    rows = []
+    for o in _ordered(runs.loc[runs["controller"] == against, "optimizer"], STUDY_OPTIMIZERS):
+        y = runs.loc[(runs["optimizer"] == o) & (runs["controller"] == against), "fod"].to_numpy(float)
+        rows.append({"other": o, "median_self": inf_quantile(x, 0.5), "median_other": inf_quantile(y, 0.5),
+                     "a12": a12(x, y), "p": _mwu(x, y)})
+    out = pd.DataFrame(rows)
+    out["p_holm"] = holm(out["p"].to_numpy())
+    return out
+
+
+def controller_effect(runs: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """The controller's effect with the optimizer held fixed.
+
+    Returns
+    -------
+    table : DataFrame
+        Per optimizer: median FoD and success rate of CTC and MPC, a12 (P(an MPC run beats a CTC
+        run)), the Mann-Whitney p and its Holm adjustment over the optimizers, and
+        ``rank_shift``, the MPC runs' mean rank minus the CTC runs' in the pooled sample.
+    paired : dict
+        Wilcoxon signed-rank test of the ``rank_shift`` values, the optimizers as pairs
+        (``n``, ``statistic``, ``p``, ``median_shift``).
+    """
+    _check_runs(runs)
+    ranks = stats.rankdata(_ranked(runs["fod"].to_numpy(float)))
+    rows = []
+    for o in _ordered(runs["optimizer"], STUDY_OPTIMIZERS):
+        sel = {c: ((runs["optimizer"] == o) & (runs["controller"] == c)).to_numpy() for c in STUDY_CONTROLLERS}
+        if not (sel["ctc"].any() and sel["mpc"].any()):
+            continue
+        x, y = (runs.loc[sel[c], "fod"].to_numpy(float) for c in ("mpc", "ctc"))
+        rows.append({"optimizer": o, "median_ctc": inf_quantile(y, 0.5), "median_mpc": inf_quantile(x, 0.5),
+                     "success_ctc": float(np.isfinite(y).mean()), "success_mpc": float(np.isfinite(x).mean()),
+                     "a12_mpc_beats_ctc": a12(x, y), "p": _mwu(x, y),
+                     "rank_shift": float(ranks[sel["mpc"]].mean() - ranks[sel["ctc"]].mean())})
+    table = pd.DataFrame(rows)
+    if table.empty:
+        raise ValueError("runs must hold both controllers for at least one optimizer")
+    table["p_holm"] = holm(table["p"].to_numpy())
+    shift = table["rank_shift"].to_numpy()
+    if shift.size >= 2 and np.any(shift != 0):
+        w = stats.wilcoxon(shift, alternative="two-sided")
+        paired = {"n": int(shift.size), "statistic": float(w.statistic), "p": float(w.pvalue)}
+    else:
+        paired = {"n": int(shift.size), "statistic": np.nan, "p": np.nan}
+    paired["median_shift"] = float(np.median(shift))
+    return table, paired
+
+
+def rank_anova(runs: pd.DataFrame) -> pd.DataFrame:
+    """Two-way decomposition of the pooled ranks of the FoD: controller, optimizer, interaction.
+
+    The balanced two-way ANOVA sums of squares of the ranks (inf the worst, ties averaged),
+    the design of the Scheirer-Ray-Hare test.  Columns: source, ss, share (of the total sum of
+    squares, an eta squared), df, H (``ss / MS_total``, approximately chi-square with df under
+    no effect) and p.  Needs the same number of runs in every cell.
+    """
+    _check_runs(runs)
+    r = stats.rankdata(_ranked(runs["fod"].to_numpy(float)))
+    d = pd.DataFrame({"c": runs["controller"].to_numpy(), "o": runs["optimizer"].to_numpy(), "r": r})
+    cells = d.groupby(["c", "o"])["r"]
+    n = cells.size()
+    a, b = d["c"].nunique(), d["o"].nunique()
+    if n.nunique() != 1 or len(n) != a * b:
+        raise ValueError("rank_anova needs a balanced design: the same number of runs for every "
+                         "controller and optimizer")
+    k = int(n.iloc[0])
+    grand = r.mean()
+    mc = d.groupby("c")["r"].mean()
+    mo = d.groupby("o")["r"].mean()
+    mcell = cells.mean()
+    ss_c = b * k * float(((mc - grand) ** 2).sum())
+    ss_o = a * k * float(((mo - grand) ** 2).sum())
+    inter = [mcell[(ci, oi)] - mc[ci] - mo[oi] + grand for ci, oi in mcell.index]
+    ss_i = k * float(np.sum(np.square(inter)))
+    ss_t = float(((r - grand) ** 2).sum())
+    ms_t = ss_t / (r.size - 1)
+    rows = []
+    for src, ss, df in (("controller", ss_c, a - 1), ("optimizer", ss_o, b - 1),
+                        ("interaction", ss_i, (a - 1) * (b - 1)), ("residual", ss_t - ss_c - ss_o - ss_i, np.nan)):
+        H = ss / ms_t if src != "residual" else np.nan
+        p = float(stats.chi2.sf(H, df)) if src != "residual" and df > 0 else np.nan
+        rows.append({"source": src, "ss": ss, "share": ss / ss_t, "df": df, "H": H, "p": p})
+    return pd.DataFrame(rows)
+
+
+def best_optimizers(runs: pd.DataFrame, pairs: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per controller the best optimizer (lowest mean pooled rank) and which others it beats.
+
+    Columns: controller, best, median, success_rate, beats (optimizers it is significantly
+    better than after Holm), ties (those it is not).
+    """
+    s = summary(runs)
+    pairs = pairwise(runs) if pairs is None else pairs
+    rows = []
+    for c, g in s.groupby("controller", sort=False):
+        top = g.sort_values(["mean_rank", "median"], kind="stable").iloc[0]
+        beats, ties = [], []
+        for o in g["optimizer"]:
+            if o == top["optimizer"]:
+                continue
+            p = pairs[(pairs["controller"] == c) & (((pairs["a"] == top["optimizer"]) & (pairs["b"] == o))
+                                                   | ((pairs["a"] == o) & (pairs["b"] == top["optimizer"])))]
+            (beats if bool(p["significant"].iloc[0]) else ties).append(o)
+        rows.append({"controller": c, "best": top["optimizer"], "median": top["median"],
+                     "success_rate": top["success_rate"], "beats": ", ".join(beats), "ties": ", ".join(ties)})
+    return pd.DataFrame(rows)
+
+
+def curve_bands(curves: pd.DataFrame, lower: float = 0.25, upper: float = 0.75) -> pd.DataFrame:
+    """Median and quantile band of the best-so-far FoD at each evaluation count, per cell.
+
+    Columns: controller, optimizer, n_evals, median, lower, upper, success (fraction of runs
+    with a finite best so far).  inf counts as the largest value (:func:`inf_quantile`).
+    """
+    if not 0.0 <= lower < upper <= 1.0:
+        raise ValueError(f"lower and upper must satisfy 0 <= lower < upper <= 1; got {lower}, {upper}")
+    rows = []
+    for (c, o, n), g in curves.groupby(["controller", "optimizer", "n_evals"], sort=False):
+        v = g["best_fod"].to_numpy(float)
+        rows.append({"controller": c, "optimizer": o, "n_evals": int(n), "median": inf_quantile(v, 0.5),
+                     "lower": inf_quantile(v, lower), "upper": inf_quantile(v, upper),
+                     "success": float(np.isfinite(v).mean())})
+    return pd.DataFrame(rows)
+
+
+def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controllers, argv, jobs: int,
+                      elapsed: float, git: dict, previous: dict | None = None, n_runs: int = 0) -> dict:
+    """The ``study_provenance.json`` record: versions, git, protocol, budget, seed rule, sessions.
+
+    ``previous`` is the record found in the output directory; its ``sessions`` (one per
+    invocation: command, git, jobs, elapsed, runs done) are kept and this one appended.
+    """
+    import numba
+    import scipy
+
+    from .experiments import config_id
+
+    session = {"command": list(argv), "git": git, "jobs": int(jobs), "elapsed_s": round(float(elapsed), 3),
+               "runs_total_after": int(n_runs), "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    sessions = list(previous.get("sessions", [])) if previous else []
+    return {
+        "tsompc_version": __version__,
+        "config_id": config_id(protocol),
+        "protocol": protocol.to_dict(),
+        "root_seed": protocol.root_seed,
+        "budget": int(budget),
+        "budget_rule": "every run cut at `budget` objective evaluations: the best of its first `budget` "
+                       "evaluations in evaluation order (n_agents x n_iter of the paper's setting)",
+        "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in STUDY_CONTROLLERS, "
+                     "replicate)).generate_state(1, uint32)[0]",
+        "optimizers": list(optimizers), "controllers": list(controllers), "seeds": int(seeds),
+        "python": sys.version.split()[0],
+        "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
+                     "pandas": pd.__version__},
+        "files": ["study.csv", "study_convergence.csv"],
+        "sessions": sessions + [session],
+        "elapsed_s_total": round(sum(s["elapsed_s"] for s in sessions + [session]), 3),
+    }
+
+
+def read_provenance(out) -> dict | None:
+    """The ``study_provenance.json`` in ``out``, or None."""
+    path = Path(out) / "study_provenance.json"
+    return json.loads(path.read_text()) if path.exists() else None
