@@ -140,3 +140,18 @@ def test_explorer_png_has_figure_size_and_follows_the_design():
     a = np.asarray(Image.open(io.BytesIO(first)))
     b = np.asarray(Image.open(io.BytesIO(box.children[2].value)))
     assert np.abs(a.astype(int) - b.astype(int)).max() <= 1        # the background is restored, not overdrawn
+
+
+def test_step_figure_axes_follow_large_overshoot_and_flag_responses_off_the_plot():
+    from tsompc.explore import YLIM_MAX
+
+    fig, res = step_figure("ctc", params=(50.0, 0.5, 50.0, 0.5))          # lightly damped: large overshoot
+    peak = float(res.response.q[0, res.response.t <= 1.0].max())
+    assert peak > 1.3
+    assert fig.axes[0].get_ylim()[1] >= peak and "leaves the plot" not in fig._suptitle.get_text()
+    import dataclasses
+
+    wild = dataclasses.replace(res.response, x=res.response.x * 5.0)     # a response beyond the widest range
+    fig = draw_step(dataclasses.replace(res, response=wild))
+    lo, hi = fig.axes[0].get_ylim()
+    assert hi == YLIM_MAX[1] and lo >= YLIM_MAX[0] and "leaves the plot" in fig._suptitle.get_text()

@@ -74,6 +74,10 @@ class Exploration:
     protocol: Protocol
 
 
+#: The widest angle range (rad) the step figure shows; a response beyond it is flagged in the title.
+YLIM_MAX = (-2.0, 4.0)
+
+
 def _check_kind(kind: str) -> str:
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}; got {kind!r}")
@@ -226,7 +230,6 @@ def draw_step(result: Exploration, window: float = 1.0, fig=None):
             ax.axhline(1.0, color="k", lw=0.8)
             artists["lines"].append(ax.plot([], [], lw=1.8)[0])
             artists["settle"].append(ax.axvline(0.0, color="0.4", ls=":", lw=1))
-            ax.set_ylim(-0.05, 1.3)
             ax.set_xlabel("t (s)")
             ax.set_title(f"joint {j + 1}", fontsize=10)
             ax.grid(alpha=0.3)
@@ -234,6 +237,10 @@ def draw_step(result: Exploration, window: float = 1.0, fig=None):
         artists["title"] = fig.suptitle("", fontsize=10)
         fig.subplots_adjust(left=0.08, right=0.98, bottom=0.16, top=0.82, wspace=0.08)
         fig._tsompc_step = artists
+    shown = resp.q[0, resp.t <= window]
+    lo, hi = float(np.min(shown, initial=0.0)), float(np.max(shown, initial=1.0))
+    ylim = (max(min(-0.05, lo - 0.05), YLIM_MAX[0]), min(max(1.3, hi + 0.05), YLIM_MAX[1]))
+    clipped = lo < YLIM_MAX[0] or hi > YLIM_MAX[1]
     for j, ax in enumerate(fig.axes[:2]):
         line = artists["lines"][j]
         line.set_data(resp.t, resp.q[0, :, j])
@@ -241,7 +248,8 @@ def draw_step(result: Exploration, window: float = 1.0, fig=None):
         ts = float(result.metrics["settling time (s)"].iloc[j])
         artists["settle"][j].set_xdata([ts, ts] if math.isfinite(ts) else [np.nan, np.nan])
         ax.set_xlim(0, window)
-    artists["title"].set_text(_title(result))
+        ax.set_ylim(*ylim)
+    artists["title"].set_text(_title(result) + ("  [response leaves the plot]" if clipped else ""))
     return fig
 
 
