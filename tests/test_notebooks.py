@@ -169,7 +169,7 @@ def test_execute_records_times_and_reruns_the_page_that_renders_them(book):
     execute_notebooks(["02_times"], book=book)                                 # the page alone
     rows = read_execution_times(book / TIMES_FILE)
     assert rows[0] == first                                                     # and the deleted one dropped
-    assert _outputs(book / "02_times.ipynb") == ["['00_deleted.ipynb', '01_a.ipynb', '02_times.ipynb']\n"]
+    assert _outputs(book / "02_times.ipynb") == ["['01_a.ipynb', '02_times.ipynb']\n"]     # pruned before it ran
     assert [r["notebook"] for r in rows] == ["01_a.ipynb", "02_times.ipynb"]
 
 
@@ -190,5 +190,7 @@ def test_main_help_and_bad_names(capsys):
     assert main(["--help"]) == 0
     assert "usage: python -m tsompc.notebooks [NAME ...]" in capsys.readouterr().out
     assert main(["--bogus"]) == 2
+    bad = capsys.readouterr()
+    assert "usage:" in bad.err and not bad.out                                 # a wrong option goes to stderr
     assert main(["zz_no_such_notebook"]) == 2
     assert "error: names must match at least one notebook" in capsys.readouterr().err

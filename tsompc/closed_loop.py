@@ -112,7 +112,7 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
         Initial state (default: at rest at zero, as in §4).
     q_bound, qd_bound : float, optional
         Divergence thresholds on ``|q|`` (rad) and ``|qd|`` (rad/s).
-    noise : MeasurementNoise, optional
+    noise : MeasurementNoise or DifferencedNoise, optional
         Noise on the state the controller measures (default None: none), or any object
         with ``reset()`` and ``sample(k, P) -> (P, 4)``; reset before the first sample.
     disturbance : StepTorque, optional

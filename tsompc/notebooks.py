@@ -257,12 +257,14 @@ def execute_notebooks(names: list[str] | None = None, book: Path | None = None, 
     first = [p for p in paths if p not in pages]
     # the pages that render the times go last, and also whenever the times change
     last = [p for p in pages if p in paths or (record and first)]
+    names_now = {p.name for p in every}
+    if record and (book / TIMES_FILE).exists():    # drop rows of deleted notebooks before any page renders them
+        update_execution_times(book / TIMES_FILE, {}, keep=names_now)
     times = {}
     for path in first + last:
         times[str(path)] = _execute_one(path, nbformat.read(path, as_version=4), timeout)
         if record:
-            update_execution_times(book / TIMES_FILE, {path.name: times[str(path)]},
-                                   keep={p.name for p in book.glob("*.ipynb")})
+            update_execution_times(book / TIMES_FILE, {path.name: times[str(path)]}, keep=names_now)
     return times
 
 
@@ -286,8 +288,10 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``python -m tsompc.notebooks [NAME ...]``; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if any(a.startswith("-") for a in argv):
-        print(__doc__.split("\n\n")[0] + "\n\nusage: python -m tsompc.notebooks [NAME ...]")
-        return 0 if set(argv) <= {"-h", "--help"} else 2
+        ok = set(argv) <= {"-h", "--help"}
+        print(__doc__.split("\n\n")[0] + "\n\nusage: python -m tsompc.notebooks [NAME ...]",
+              file=sys.stdout if ok else sys.stderr)
+        return 0 if ok else 2
     try:
         execute_notebooks(argv or None)
     except ValueError as exc:

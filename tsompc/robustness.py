@@ -42,7 +42,7 @@ from .arm import TwoLinkArm
 from .closed_loop import Response
 from .closed_loop import simulate as _simulate
 from .condensed import CondensedMPC
-from .disturbances import MeasurementNoise, StepTorque
+from .disturbances import DifferencedNoise, MeasurementNoise, StepTorque
 from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, demerit, measure
 from .trajectories import fourier, step
 
@@ -80,8 +80,9 @@ def inertia_scale(mass_error, length_error):
     """
     m = finite_array("mass_error", mass_error)
     length = finite_array("length_error", length_error)
-    if np.any(m <= -1.0) or np.any(length <= -1.0):
-        raise ValueError("mass_error and length_error must be finite numbers > -1")
+    for name, v, given in (("mass_error", m, mass_error), ("length_error", length, length_error)):
+        if np.any(v <= -1.0):
+            raise ValueError(f"{name} must be finite numbers > -1; got {given!r}")
     c = (1.0 + m) * (1.0 + length) ** 2
     return float(c) if c.ndim == 0 else c
 
@@ -113,6 +114,18 @@ def _kind(name: str) -> str:
     if isinstance(name, str) and name.endswith("-CTC"):
         return "ctc"
     raise ValueError(f"controller names end in '-MPC' or '-CTC'; got {name!r}")
+
+
+def _controllers(controllers) -> list[str]:
+    """``controllers`` as a non-empty list of names (a lone string is refused, not split into letters)."""
+    if isinstance(controllers, str) or not hasattr(controllers, "__iter__"):
+        raise ValueError(f"controllers must be a non-empty sequence of names such as ['TSO-MPC']; got {controllers!r}")
+    names = list(controllers)
+    if not names or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"controllers must be a non-empty sequence of names such as ['TSO-MPC']; got {controllers!r}")
+    for n in names:
+        _kind(n)
+    return names
 
 
 def design_controller(designs: pd.DataFrame, name: str, protocol: Protocol, n_loops: int = 1):
@@ -220,6 +233,7 @@ def robustness_cells(designs: pd.DataFrame, protocol: Protocol, cells, controlle
         rms_link1/2 and max_link1/2 (tracking error in rad after ``protocol.transient``).
         No NaN: see the module docstring.
     """
+    controllers = _controllers(controllers)
     cells = finite_array("cells", cells)
     if cells.ndim != 2 or cells.shape[1] != 2 or cells.shape[0] == 0 or np.any(cells <= -1.0):
         raise ValueError(f"cells must be a non-empty (n, 2) array of (mass_error, length_error) > -1; "
@@ -274,19 +288,25 @@ def _reference(name: str, protocol: Protocol):
 
 def _tail_start(name: str, window: float, duration: float, protocol: Protocol) -> float:
     window = positive_scalar(name, window)
-    if window > duration:
+    if window > duration + 1e-12:
         raise ValueError(f"{name} must be at most the run's duration {duration}; got {window}")
+    if window < protocol.Ts - 1e-12:
+        raise ValueError(f"{name} must be at least one sample Ts = {protocol.Ts} s; got {window}")
     return round((duration - window) / protocol.Ts) * protocol.Ts
 
 
-def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rate_ratio: float = 0.0, replicates: int = 5,
-                seed: int = 0, reference: str = "step", window: float = 2.0, controllers=CONTROLLERS) -> pd.DataFrame:
-    """Each controller on the nominal plant with white Gaussian noise on the measured state.
+def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rates: str = "white", rate_ratio: float = 0.0,
+                replicates: int = 5, seed: int = 0, reference: str = "step", window: float = 2.0,
+                controllers=CONTROLLERS) -> pd.DataFrame:
+    """Each controller on the nominal plant with Gaussian noise on the measured state.
 
-    The angles are measured with standard deviation ``sigma`` (rad) and the rates with
-    ``rate_ratio * sigma`` (rad/s).  All levels and replicates run as one population
-    per controller, with one :class:`~tsompc.disturbances.MeasurementNoise` of the given
-    ``seed``: every controller sees the same realisation in the same row.
+    The angles are measured with white noise of standard deviation ``sigma`` (rad).  With
+    ``rates="white"`` the rates carry independent white noise of ``rate_ratio * sigma``
+    (rad/s; :class:`~tsompc.disturbances.MeasurementNoise`); with ``rates="differenced"``
+    they are differenced from the noisy angles (:class:`~tsompc.disturbances.DifferencedNoise`
+    at ``protocol.Ts``).  All levels and replicates run as one population per controller,
+    with one noise model of the given ``seed``: every controller sees the same realisation
+    in the same row.
 
     Parameters
     ----------
@@ -294,8 +314,11 @@ def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rate_ratio
         As for :func:`robustness_cells`.
     sigmas : array_like
         Noise levels on the angles, >= 0 (rad).
+    rates : {"white", "differenced"}, optional
+        How the rates are measured (default "white").
     rate_ratio : float, optional
-        Standard deviation of the rate noise per unit of ``sigma`` (1/s, default 0: exact rates).
+        With ``rates="white"``: standard deviation of the rate noise per unit of ``sigma``
+        (1/s, default 0: exact rates).  Must be 0 with ``rates="differenced"``.
     replicates : int, optional
         Independent realisations per level (default 5).
     seed : int, optional
@@ -304,31 +327,45 @@ def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rate_ratio
         The unit step (``protocol.duration``; FoD and step metrics reported) or Eq 12
         (``protocol.trajectory_duration``).
     window : float, optional
-        The RMS errors and torques are taken over the last ``window`` seconds (default 2.0).
+        The RMS errors and torques are taken over the last ``window`` seconds (default 2.0),
+        at least ``protocol.Ts`` and at most the run's duration.
+    controllers : sequence of str, optional
+        Names in ``designs`` (default :data:`CONTROLLERS`).
 
     Returns
     -------
     pandas.DataFrame
-        One row per controller, level and replicate: controller, sigma, sigma_rate, replicate,
+        One row per controller, level and replicate: controller, sigma, sigma_rate (the
+        standard deviation of the rate noise, ``sqrt(2) sigma / Ts`` when differenced), replicate,
         status (step_status or fourier_status), fod (step only, inf otherwise), rms_link1/2
         (true angle error, rad), max_link1/2, u_rms_link1/2 (N m), over the window.
     """
     s = finite_array("sigmas", sigmas)
     if s.ndim != 1 or s.size == 0 or np.any(s < 0.0):
         raise ValueError(f"sigmas must be a non-empty 1-D array of numbers >= 0; got {sigmas!r}")
+    if rates not in ("white", "differenced"):
+        raise ValueError(f"rates must be 'white' or 'differenced'; got {rates!r}")
     rate_ratio = nonnegative_scalar("rate_ratio", rate_ratio)
+    if rates == "differenced" and rate_ratio != 0.0:
+        raise ValueError(f"rate_ratio must be 0 with rates='differenced' (the rate noise follows from sigma); "
+                         f"got {rate_ratio}")
     replicates = positive_int("replicates", replicates)
+    controllers = _controllers(controllers)
     ref, duration = _reference(reference, protocol)
     after = _tail_start("window", window, duration, protocol)
     sig = np.repeat(s, replicates)
-    S = np.c_[sig, sig, rate_ratio * sig, rate_ratio * sig]
-    noise = MeasurementNoise(S, seed=seed)
+    if rates == "white":
+        noise = MeasurementNoise(np.c_[sig, sig, rate_ratio * sig, rate_ratio * sig], seed=seed)
+        sig_rate = rate_ratio * sig
+    else:
+        noise = DifferencedNoise(np.c_[sig, sig], Ts=protocol.Ts, seed=seed)
+        sig_rate = np.sqrt(2.0) * sig / protocol.Ts
     frames = []
     for name in controllers:
         ctrl = design_controller(designs, name, protocol, sig.size)
         resp = closed_loop(ctrl, protocol.plant(), ref, duration, noise=noise)
         frames.append(_tail_frame(resp, protocol, reference, after, {
-            "controller": name, "sigma": sig, "sigma_rate": rate_ratio * sig,
+            "controller": name, "sigma": sig, "sigma_rate": sig_rate,
             "replicate": np.tile(np.arange(replicates), s.size)}))
     return pd.concat(frames, ignore_index=True)
 
@@ -371,7 +408,10 @@ def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, 
         Onset in s, >= 0 and before the end of the run (default 1.0; 0 is a constant bias).
     reference : {"step", "fourier"}, optional
     window : float, optional
-        The offset is the mean deviation over the last ``window`` seconds (default 1.0).
+        The offset is the mean deviation over the last ``window`` seconds (default 1.0), at
+        least ``protocol.Ts`` and at most the run's duration.
+    controllers : sequence of str, optional
+        Names in ``designs`` (default :data:`CONTROLLERS`).
 
     Returns
     -------
@@ -385,6 +425,7 @@ def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, 
         A = np.c_[A, A]
     if A.ndim != 2 or A.shape[1] != 2 or A.shape[0] == 0:
         raise ValueError(f"amplitudes must be (n,) or (n, 2) torques in N m; got shape {np.shape(amplitudes)}")
+    controllers = _controllers(controllers)
     ref, duration = _reference(reference, protocol)
     at = nonnegative_scalar("at", at)
     if at >= duration:
