@@ -9,7 +9,15 @@ Modules, in the paper's order: :mod:`~tsompc.arm` (Eq 1, 11), :mod:`~tsompc.lpv`
 :mod:`~tsompc.trajectories` (the step and Eq 12), :mod:`~tsompc.closed_loop`,
 :mod:`~tsompc.mpc` (the LPV-MPC of Eq 4-6 in CVXPY), :mod:`~tsompc.condensed` (the
 same problem condensed and compiled), :mod:`~tsompc.metrics` (Eq 9, 10),
-:mod:`~tsompc.ctc` (computed-torque control).
+:mod:`~tsompc.ctc` (computed-torque control), :mod:`~tsompc.optim` (TSO and the other
+optimizers of §3.1), :mod:`~tsompc.experiments` (the protocol and experiments of §4),
+:mod:`~tsompc.readings` (which reading of the paper reproduces its tables).
+
+Beyond the paper: :mod:`~tsompc.study` (the factorial study of optimizers and controllers),
+:mod:`~tsompc.robustness` and :mod:`~tsompc.disturbances` (error surfaces, measurement noise,
+load torques), :mod:`~tsompc.nmpc` (nonlinear MPC with CasADi), :mod:`~tsompc.explore` (the
+interactive step responses), :mod:`~tsompc.plotting`; :mod:`~tsompc.cli` is ``python -m tsompc``
+and :mod:`~tsompc.notebooks` re-executes the book.
 """
 
 from .arm import TwoLinkArm
