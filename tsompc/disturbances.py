@@ -67,7 +67,23 @@ def _rows(name: str, arr: np.ndarray, n_loops: int) -> np.ndarray:
     return arr
 
 
-class MeasurementNoise:
+class _Noise:
+    """What every measurement-noise model shares: its realization from ``reset`` and ``sample``."""
+
+    def realization(self, n_samples: int, n_loops: int = 1) -> np.ndarray:
+        """The noise a fresh simulation of ``n_samples`` samples adds, shape (n_samples, n_loops, 4).
+
+        Resets the generator before and after, so that it does not disturb a later run.
+        """
+        n_samples = positive_int("n_samples", n_samples)
+        n_loops = positive_int("n_loops", n_loops)
+        self.reset()
+        out = np.stack([self.sample(k, n_loops) for k in range(n_samples)])
+        self.reset()
+        return out
+
+
+class MeasurementNoise(_Noise):
     """White Gaussian noise on the measured state ``[q1, q2, qd1, qd2]``.
 
     Parameters
@@ -110,23 +126,11 @@ class MeasurementNoise:
         sigma = _rows("sigma", self.sigma, n_loops)
         return sigma * self._rng.standard_normal((n_loops, 4))
 
-    def realization(self, n_samples: int, n_loops: int = 1) -> np.ndarray:
-        """The noise a fresh simulation of ``n_samples`` samples adds, shape (n_samples, n_loops, 4).
-
-        Resets the generator before and after, so that it does not disturb a later run.
-        """
-        n_samples = positive_int("n_samples", n_samples)
-        n_loops = positive_int("n_loops", n_loops)
-        self.reset()
-        out = np.stack([self.sample(k, n_loops) for k in range(n_samples)])
-        self.reset()
-        return out
-
     def __repr__(self) -> str:
         return f"MeasurementNoise(sigma={self.sigma.tolist()}, seed={self.seed!r})"
 
 
-class DifferencedNoise:
+class DifferencedNoise(_Noise):
     """Angle noise and the rate noise of differencing the noisy angles.
 
     An encoder measures the angles with white Gaussian noise ``n(k)``; the rates are the
@@ -199,18 +203,6 @@ class DifferencedNoise:
         out = np.concatenate([n, (n - self._previous) / self.Ts], axis=1)
         self._previous = n
         self._next_k += 1
-        return out
-
-    def realization(self, n_samples: int, n_loops: int = 1) -> np.ndarray:
-        """The noise a fresh simulation of ``n_samples`` samples adds, shape (n_samples, n_loops, 4).
-
-        Resets the generator before and after, so that it does not disturb a later run.
-        """
-        n_samples = positive_int("n_samples", n_samples)
-        n_loops = positive_int("n_loops", n_loops)
-        self.reset()
-        out = np.stack([self.sample(k, n_loops) for k in range(n_samples)])
-        self.reset()
         return out
 
     def __repr__(self) -> str:
