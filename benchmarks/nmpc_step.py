@@ -1,6 +1,6 @@
 """Cost of one control step: LPV-MPC (CVXPY), LPV-MPC (condensed) and nonlinear MPC, in one run.
 
-    python benchmarks/nmpc_step.py                    # both plants, both tasks, 3 repetitions (1-2 min)
+    python benchmarks/nmpc_step.py                    # both plants, both tasks, 3 repetitions (under a minute)
     python benchmarks/nmpc_step.py --quick            # 1 s runs, accurate plant only, once (about 10 s)
     python benchmarks/nmpc_step.py --csv book/data/nmpc_step.csv
 
@@ -10,7 +10,12 @@ trajectory of Eq 12, wrapped in :class:`tsompc.nmpc.TimedController`, which reco
 time of every ``control`` call (model, discretisation or NLP set-up, solve, and the Python
 around it; the plant is not included).  Reported per controller: the number of calls, the
 median and the 95th percentile in µs, and the ratio of the median to that of the condensed
-LPV-MPC measured in the same run (smallest median over ``--repeats`` repetitions, see :func:`run`).
+LPV-MPC measured in the same run (smallest median over ``--repeats`` repetitions, see :func:`run`);
+``solver_median_us``, the median time spent inside the numerical solver alone (Clarabel's own
+``solve_time`` from CVXPY's ``solver_stats`` for the CVXPY LPV-MPC, the ``nlpsol`` call for the
+NMPC; the compiled LPV-MPC has no separate layer, so its whole call is counted), and
+``mean_iterations`` per call (Clarabel's interior-point iterations, the compiled LPV-MPC's
+active-set iterations, the NLP solver's iterations).
 
 * ``LPV-MPC (CVXPY)`` -- :class:`tsompc.mpc.CvxpyMPC` (Clarabel at 1e-12 tolerances);
 * ``LPV-MPC (condensed)`` -- :class:`tsompc.condensed.CondensedMPC`, one design;
@@ -21,12 +26,13 @@ LPV-MPC measured in the same run (smallest median over ``--repeats`` repetitions
 On the accurate plant the LPV-MPC uses the exact zero-order-hold model, on the Euler plant the
 forward-Euler one (``Protocol`` and ``Protocol.accurate_plant``).  The NMPC's solver statistics
 are recorded: ``retried`` counts failed warm starts that were solved again from the cold start,
-``unsolved`` the problems left unsolved (NaN torque: the loop is then stopped as diverged, and
+``unsolved`` the problems left unsolved (the NMPC's count, for the LPV-MPCs the calls that
+returned a NaN torque, see :class:`tsompc.nmpc.TimedController`; the loop is then stopped as diverged, and
 ``diverged`` says so; the closed loop keeps calling the controller on the frozen state, and those
 calls are timed too).  The last line printed is a JSON object with the numbers; ``--csv`` also
 writes them with their provenance (date, machine with its load average, versions, command).
-Timings on a shared machine vary by a factor of two or more between runs; compare the ratios
-within one run.
+Absolute timings depend on the machine and its load (recorded with the run); compare the
+ratios within one run.
 
 BLAS threads: as in ``benchmarks/mpc_step.py``, ``OPENBLAS_NUM_THREADS=1`` is set before NumPy is
 imported unless it is already set (multi-threaded BLAS on tiny matrices is slow on a busy machine).
@@ -58,6 +64,31 @@ __all__ = ["run", "main", "PARAMS"]
 
 #: Table 1's TSO-MPC optimum (Q1, Q2, R1, R2).
 PARAMS = tuple(PAPER_TABLE1_MPC["TSO-MPC"][k] for k in ("Q1", "Q2", "R1", "R2"))
+
+
+class _Recorder:
+    """Outside a :class:`TimedController`: per call, the solver time and iterations of the wrapped controller."""
+
+    def __init__(self, timed: TimedController):
+        self.timed, self.ctrl = timed, timed.controller
+        self.n_agents, self.preview = timed.n_agents, timed.preview
+        self.solver_s, self.iterations = [], []
+
+    def reset(self):
+        self.timed.reset()
+        self.solver_s, self.iterations = [], []
+
+    def control(self, x, r, a=None):
+        before = getattr(self.ctrl, "n_iterations", 0)
+        u = self.timed.control(x, r, a)
+        if isinstance(self.ctrl, CvxpyMPC):
+            st = self.ctrl.problem.solver_stats
+            self.solver_s.append(st.solve_time)
+            self.iterations.append(st.num_iters)
+        elif hasattr(self.ctrl, "n_iterations"):                     # compiled LPV-MPC: all of it is solver
+            self.solver_s.append(self.timed.times[-1])
+            self.iterations.append(self.ctrl.n_iterations - before)
+        return u
 
 
 def _controllers(protocol: Protocol, solvers):
@@ -106,18 +137,25 @@ def run(quick: bool = False, duration: float | None = None, repeats: int | None 
             found = {}
             for _ in range(repeats):
                 for name, ctrl in controllers.items():
-                    timed = TimedController(ctrl)
-                    resp = simulate(timed, protocol.plant(), ref, duration)
+                    rec = _Recorder(TimedController(ctrl))
+                    resp = simulate(rec, protocol.plant(), ref, duration)
                     stats = getattr(ctrl, "stats", None)
-                    t = np.asarray(timed.times) * 1e6
+                    t = np.asarray(rec.timed.times) * 1e6
+                    if stats:                                       # NMPC: its nlpsol calls, retries included
+                        solver_s = [sum(s["wall_s"] for s in stats[i:j]) for i, j in _per_plan(stats)]
+                        iterations = [s["iterations"] for s in stats]
+                    else:
+                        solver_s, iterations = rec.solver_s, rec.iterations
                     row = {"plant": plant_name, "task": task, "controller": name, "calls": t.size,
                            "repeats": repeats, "median_us": float(np.median(t)), "p95_us": float(np.percentile(t, 95)),
-                           "mean_iterations": float(np.mean([s["iterations"] for s in stats])) if stats else np.nan,
+                           "solver_median_us": float(np.median(solver_s)) * 1e6,
+                           "mean_iterations": float(np.mean(iterations)),
                            "retried": sum(bool(s.get("retried")) for s in stats) if stats else 0,
-                           "unsolved": getattr(ctrl, "n_failures", 0), "diverged": bool(resp.diverged[0])}
+                           "unsolved": getattr(ctrl, "n_failures", rec.timed.n_nonfinite), "diverged": bool(resp.diverged[0])}
                     if name in found:
                         row["median_us"] = min(row["median_us"], found[name]["median_us"])
                         row["p95_us"] = min(row["p95_us"], found[name]["p95_us"])
+                        row["solver_median_us"] = min(row["solver_median_us"], found[name]["solver_median_us"])
                     found[name] = row
             base = found["LPV-MPC (condensed)"]["median_us"]
             for name, row in found.items():
@@ -126,6 +164,16 @@ def run(quick: bool = False, duration: float | None = None, repeats: int | None 
                 say(f"{plant_name:8s} {task:7s} {name:22s} median {row['median_us']:10.1f} us   "
                     f"p95 {row['p95_us']:10.1f} us   retried {row['retried']}  unsolved {row['unsolved']}")
     return pd.DataFrame(rows)
+
+
+def _per_plan(stats):
+    """Index ranges of the NMPC's solver calls per control call (a retried call and its retry together)."""
+    out, i = [], 0
+    while i < len(stats):
+        j = i + 1 + int(bool(stats[i].get("retried")))
+        out.append((i, j))
+        i = j
+    return out
 
 
 def provenance(argv) -> dict:

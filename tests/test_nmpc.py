@@ -88,6 +88,12 @@ def test_rk4_model_converges_to_the_accurate_plant():
     ({"R": -np.ones(2)}, r"R \(the diagonal of the input weight\) must be >= 0"),
     ({"horizon": 0}, "horizon must be an integer >= 1"),
     ({"u_max": -1.0}, "u_max must be a finite number > 0"),
+    ({"warm_start": "dual"}, r"warm_start must be True, False or 'primal'; got 'dual'"),
+    ({"warm_start": 1}, r"warm_start must be True, False or 'primal'; got 1"),
+    ({"solver_options": ["ipopt.tol"]}, r"solver_options must be a dict with str keys .*got \['ipopt.tol'\]"),
+    ({"solver_options": {1: 2}}, r"solver_options must be a dict with str keys"),
+    ({"solver_options": {"ipopt.bogus": 1}}, r"solver_options were rejected by casadi.nlpsol \('ipopt'\): .*bogus"),
+    ({"solver_options": {"ipopt.max_iter": "x"}}, r"solver_options were rejected by casadi.nlpsol .*type mismatch"),
 ])
 def test_constructor_validates(kwargs, match):
     args = {"Q": Q, "R": R0, **kwargs}
@@ -116,8 +122,11 @@ def test_protocol_attributes_and_factory():
     assert (euler.model, exact.model) == ("euler", "rk4")
     np.testing.assert_array_equal(euler.Q, Q)
     assert (euler.horizon, euler.Ts, euler.u_max) == (10, 0.01, 500.0)
-    with pytest.raises(ValueError, match=r"params must be the four numbers \(Q1, Q2, R1, R2\)"):
+    with pytest.raises(ValueError, match=r"params must be the four numbers \(Q1, Q2, R1, R2\); got shape"):
         nmpc_for(Protocol(), [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"params must be the four numbers \(Q1, Q2, R1, R2\); got \['a'"):
+        nmpc_for(Protocol(), ["a", 50.0, 0.0, 0.0])
+    np.testing.assert_array_equal(NonlinearMPC(Q, R0, solver="sqp").arm.params, TwoLinkArm().params)  # arm=None
 
 
 # -- agreement with the LPV-MPC -----------------------------------------------------------------
@@ -218,6 +227,17 @@ def test_warm_start_saves_iterations_and_reset_makes_runs_repeatable(solver, sav
     np.testing.assert_allclose(runs[True][1].u, runs[False][1].u, rtol=1e-5, atol=1e-4)
 
 
+def test_ipopt_primal_warm_start_saves_little():
+    """IPOPT from the shifted primal solution alone needs about as many iterations as from the cold start."""
+    iters = {}
+    for warm in (True, "primal", False):
+        mpc = NonlinearMPC(Q, R0, warm_start=warm)
+        simulate(mpc, Plant(TwoLinkArm()), step(), duration=0.2)
+        assert [s["warm"] for s in mpc.stats] == [False] + [bool(warm)] * 19
+        iters[warm] = np.mean([s["iterations"] for s in mpc.stats[1:]])
+    assert iters[True] < 0.6 * iters["primal"] and iters["primal"] > 0.8 * iters[False]
+
+
 # -- helpers ------------------------------------------------------------------------------------
 def test_timed_controller_and_one_sample_errors():
     mpc = NonlinearMPC(Q, R0, solver="sqp")
@@ -233,6 +253,20 @@ def test_timed_controller_and_one_sample_errors():
     assert e_nl.shape == (10,) and e_nl.max() < 1e-3 < e_lpv.max()
     with pytest.raises(ValueError, match="model must be a NonlinearMPC or a one-agent LPV-MPC"):
         one_sample_errors(resp, object())
+    with pytest.raises(ValueError, match=r"loop must be an integer with 0 <= loop < 1 .*got 1"):
+        one_sample_errors(resp, mpc, loop=1)
+    with pytest.raises(ValueError, match=r"loop must be an integer with 0 <= loop < 1 .*got -1"):
+        one_sample_errors(resp, mpc, loop=-1)
+    with pytest.raises(ValueError, match="resp must be a tsompc.closed_loop.Response; got dict"):
+        one_sample_errors({"x": resp.x}, mpc)
+
+
+def test_timed_controller_counts_nonfinite_torques():
+    timed = TimedController(NonlinearMPC(Q, R0, max_iter=1, solver="sqp", on_failure="nan"))
+    resp = simulate(timed, Plant(TwoLinkArm()), step(), duration=0.05)
+    assert resp.diverged[0] and timed.n_nonfinite == 5 == timed.controller.n_failures
+    timed.reset()
+    assert timed.n_nonfinite == 0 and timed.times == []
 
 
 def test_compare_reports_both_controllers():
@@ -246,3 +280,14 @@ def test_compare_reports_both_controllers():
                                rtol=1e-5, atol=1e-3)
     with pytest.raises(ValueError, match="tasks must be a non-empty subset"):
         compare(protocol, tasks=("ramp",))
+    with pytest.raises(ValueError, match=r"params must be the four numbers"):
+        compare(protocol, params=["a", 1, 2, 3])
+
+
+def test_compare_counts_unsolved_problems_of_both_controllers():
+    """A failing NMPC is reported (not raised) as unsolved and diverged; the LPV-MPC's count is measured too."""
+    protocol = Protocol(duration=0.05, trajectory_duration=0.05, transient=0.01)
+    c = compare(protocol, tasks=("step",), solver="sqp", max_iter=1)
+    s = c.step.set_index("controller")
+    assert s.loc["NMPC", "unsolved"] == 5 and s.loc["NMPC", "diverged"]
+    assert s.loc["LPV-MPC", "unsolved"] == 0 and not s.loc["LPV-MPC", "diverged"]

@@ -49,7 +49,8 @@ IPOPT ignores most of a primal warm start (it restarts its barrier parameter at 
 pushes the start away from the bounds: about 6 iterations per sample either way on the unit
 step), so for IPOPT the multipliers are shifted too and the warm solves use a second solver
 instance with :data:`IPOPT_WARM_OPTIONS` (``warm_start_init_point``, ``mu_init = 1e-6``, bound
-pushes 1e-9); on the unit step that brings the mean to about 1.5 iterations.
+pushes 1e-9); on the unit step that brings the mean to about 1.5 iterations.  ``warm_start="primal"``
+keeps the shifted primal guess only (the cold solver's options), for comparison.
 
 Failure policy.  After every solve the solver's return status is checked: only CasADi's
 ``success`` flag with the unified status ``"SOLVER_RET_SUCCESS"`` counts, for IPOPT and the
@@ -185,20 +186,24 @@ class NonlinearMPC:
         Discretisation of the model over one sample (default ``"rk4"``).
     substeps : int, optional
         RK4 steps per sample (default 1); must be 1 for ``"euler"``.
-    solver : {"ipopt", "fatrop"}, optional
-        NLP solver (default ``"ipopt"``).
+    solver : {"ipopt", "fatrop", "sqp"}, optional
+        NLP solver (default ``"ipopt"``; ``"sqp"`` is CasADi's ``sqpmethod`` with qrqp).
     tol : float, optional
         The solver's convergence tolerance (default 1e-8, IPOPT's default).
     max_iter : int, optional
         Iteration cap per solve (default 200).
-    warm_start : bool, optional
+    warm_start : bool or "primal", optional
         Start each solve of :meth:`control` from the previous solution shifted by one
         sample (default True); otherwise from zero inputs and the measured state held.
+        For IPOPT, True shifts the multipliers too and uses :data:`IPOPT_WARM_OPTIONS`,
+        ``"primal"`` shifts the primal solution only, with the cold solver's options (for
+        FATROP and the SQP method, True and ``"primal"`` are the same: primal only).
     on_failure : {"raise", "nan"}, optional
         Failure policy (module docstring): raise :class:`~tsompc.mpc.MPCSolverError`
         (default) or return NaN torques.
     solver_options : dict, optional
-        Extra options for ``casadi.nlpsol`` (override the defaults).
+        Extra options for ``casadi.nlpsol`` (override the defaults); keys are str.  An
+        option CasADi or the solver rejects raises ValueError naming ``solver_options``.
 
     Attributes
     ----------
@@ -223,10 +228,11 @@ class NonlinearMPC:
         On an invalid argument, including weights for more than one design.
     """
 
-    def __init__(self, Q, R, arm: TwoLinkArm = TwoLinkArm(), horizon: int = 10, Ts: float = 0.01,
+    def __init__(self, Q, R, arm: TwoLinkArm | None = None, horizon: int = 10, Ts: float = 0.01,
                  u_max: float = 500.0, model: str = "rk4", substeps: int = 1, solver: str = "ipopt",
                  tol: float = 1e-8, max_iter: int = 200, warm_start: bool = True, on_failure: str = "raise",
                  solver_options: dict | None = None):
+        arm = TwoLinkArm() if arm is None else arm
         if not isinstance(arm, TwoLinkArm):
             raise ValueError(f"arm must be a TwoLinkArm (NonlinearMPC has one model); got {type(arm).__name__}")
         (Qa, Ra, _, self.horizon, self.Ts, self.u_max, _, P) = mpc_design(Q, R, arm, horizon, Ts, u_max, "zoh")
@@ -246,13 +252,30 @@ class NonlinearMPC:
         self.model, self.substeps, self.solver = model, substeps, solver
         self.tol = positive_scalar("tol", tol)
         self.max_iter = positive_int("max_iter", max_iter)
-        self.warm_start = bool(warm_start)
+        if isinstance(warm_start, str):
+            if warm_start != "primal":
+                raise ValueError(f"warm_start must be True, False or 'primal'; got {warm_start!r}")
+            self.warm_start = "primal"
+        elif isinstance(warm_start, (bool, np.bool_)):
+            self.warm_start = bool(warm_start)
+        else:
+            raise ValueError(f"warm_start must be True, False or 'primal'; got {warm_start!r}")
+        if solver_options is None:
+            solver_options = {}
+        if not isinstance(solver_options, dict) or not all(isinstance(k, str) for k in solver_options):
+            raise ValueError(f"solver_options must be a dict with str keys (options of casadi.nlpsol); "
+                             f"got {solver_options!r}")
         self.on_failure = on_failure
         self.n_agents = 1
         self.preview = self.horizon
         self.n_solves = 0
         self._F = _step_function(arm, self.Ts, model, substeps)
-        self._nlp_solver = self._build(solver_options or {})
+        try:
+            self._nlp_solver = self._build(dict(solver_options))
+        except (RuntimeError, TypeError, NotImplementedError) as exc:
+            msg = str(exc).strip().splitlines()
+            raise ValueError(f"solver_options were rejected by casadi.nlpsol ({solver!r}): "
+                             f"{msg[-1] if msg else type(exc).__name__}; got {solver_options!r}") from None
         self.reset()
 
     # -- the NLP, built once ---------------------------------------------------------------
@@ -331,7 +354,7 @@ class NonlinearMPC:
         args = {"x0": self._guess(x, warm), "p": p, "lbx": self._lbw, "ubx": self._ubw,
                 "lbg": np.zeros(self._ng), "ubg": np.zeros(self._ng)}
         solver = self._nlp_solver
-        if warm and self.solver == "ipopt":
+        if warm and self.solver == "ipopt" and self.warm_start != "primal":
             lam_x, lam_g = self._lam                  # multipliers shifted like the primal guess
             args["lam_x0"] = np.concatenate([lam_x[6:], lam_x[-6:]])
             args["lam_g0"] = np.concatenate([lam_g[4:], lam_g[-4:]])
@@ -412,7 +435,7 @@ class NonlinearMPC:
 
     def control(self, x, r, a=None) -> np.ndarray:
         """First move ``u(k)``, shape (1, 2) (closed-loop protocol; ``a`` is unused)."""
-        U, _ = self.plan(x, r, warm=self.warm_start)
+        U, _ = self.plan(x, r, warm=bool(self.warm_start))
         return U[:1].copy()
 
     def predict(self, x, U) -> np.ndarray:
@@ -449,8 +472,16 @@ def nmpc_for(protocol, params, arm: TwoLinkArm | None = None, **kwargs) -> Nonli
         Model arm (default nominal).
     **kwargs
         Passed to :class:`NonlinearMPC` (``model``, ``solver``, ...).
+
+    Raises
+    ------
+    ValueError
+        If ``params`` is not four numbers, or on an invalid argument of :class:`NonlinearMPC`.
     """
-    prm = np.asarray(params, dtype=float)
+    try:
+        prm = np.asarray(params, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"params must be the four numbers (Q1, Q2, R1, R2); got {params!r}") from None
     if prm.shape != (4,):
         raise ValueError(f"params must be the four numbers (Q1, Q2, R1, R2); got shape {prm.shape}")
     Q, R = paper_weights(*prm, reading=protocol.weight_reading)
@@ -471,6 +502,9 @@ class TimedController:
     ----------
     times : list of float
         Seconds per call since the last :meth:`reset`.
+    n_nonfinite : int
+        Calls since the last :meth:`reset` that returned a non-finite torque (a problem the
+        controller left unsolved under ``on_failure="nan"``).
     """
 
     def __init__(self, controller):
@@ -482,18 +516,22 @@ class TimedController:
         self.preview = controller.preview
         self.Ts = getattr(controller, "Ts", None)
         self.times = []
+        self.n_nonfinite = 0
 
     def reset(self) -> None:
-        """Reset the wrapped controller and the recorded times."""
+        """Reset the wrapped controller, the recorded times and :attr:`n_nonfinite`."""
         if hasattr(self.controller, "reset"):
             self.controller.reset()
         self.times = []
+        self.n_nonfinite = 0
 
     def control(self, x, r, a=None):
         """The wrapped controller's ``control``, timed."""
         t0 = time.perf_counter()
         u = self.controller.control(x, r, a)
         self.times.append(time.perf_counter() - t0)
+        if not np.all(np.isfinite(u)):
+            self.n_nonfinite += 1
         return u
 
     def summary(self) -> dict:
@@ -519,12 +557,22 @@ def one_sample_errors(resp: Response, model, loop: int = 0) -> np.ndarray:
         ``model(x) -> (Ad, Bd)`` method for one agent (:class:`tsompc.condensed.CondensedMPC`,
         :class:`tsompc.mpc.CvxpyMPC`: the LPV model of Eq 2-3 frozen at ``x(k)``).
     loop : int, optional
-        Which closed loop of ``resp`` (default 0).
+        Which closed loop of ``resp`` (default 0); ``0 <= loop < resp.x.shape[0]``.
 
     Returns
     -------
     ndarray, shape (K,)
+
+    Raises
+    ------
+    ValueError
+        If ``resp`` is not a Response, ``loop`` is out of range, or ``model`` is neither kind.
     """
+    if not isinstance(resp, Response):
+        raise ValueError(f"resp must be a tsompc.closed_loop.Response; got {type(resp).__name__}")
+    n_loops = resp.x.shape[0]
+    if isinstance(loop, (bool, np.bool_)) or not isinstance(loop, (int, np.integer)) or not 0 <= loop < n_loops:
+        raise ValueError(f"loop must be an integer with 0 <= loop < {n_loops} (closed loops in resp); got {loop!r}")
     x, u = resp.x[loop], resp.u[loop]
     K = u.shape[0]
     out = np.empty(K)
@@ -548,8 +596,10 @@ class Comparison:
     ----------
     step : pandas.DataFrame
         Per controller: FoD (Eq 9), overshoot (%), settling and rise times (s) per link on
-        the unit step, largest ``|u|``, divergence, and the number of NMPC problems left
-        unsolved (0 for the LPV-MPC, whose failures raise).
+        the unit step, largest ``|u|``, divergence, and ``unsolved``: the control calls that
+        returned a NaN torque, i.e. problems left unsolved (both controllers run with
+        ``on_failure="nan"`` unless ``nmpc_kwargs`` says otherwise; the first such call stops
+        the loop as diverged).
     tracking : pandas.DataFrame
         Per controller and joint on the Fourier trajectory (Eq 12): largest and RMS
         tracking error after the transient, final error, IAE.
@@ -585,7 +635,8 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
         ``(Q1, Q2, R1, R2)``; default the paper's TSO-MPC optimum.
     tasks : sequence of {"step", "fourier"}, optional
     **nmpc_kwargs
-        Passed to :func:`nmpc_for`.
+        Passed to :func:`nmpc_for` (``on_failure`` defaults to ``"nan"`` here, as in
+        ``Protocol.mpc``).
 
     Returns
     -------
@@ -598,7 +649,11 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
         raise ValueError(f"tasks must be a non-empty subset of ('step', 'fourier'); got {tasks!r}")
     if params is None:
         params = [PAPER_TABLE1_MPC["TSO-MPC"][k] for k in ("Q1", "Q2", "R1", "R2")]
-    params = np.asarray(params, dtype=float)
+    try:
+        params = np.asarray(params, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"params must be the four numbers (Q1, Q2, R1, R2); got {params!r}") from None
+    nmpc_kwargs.setdefault("on_failure", "nan")                 # as Protocol.mpc: a failure stops the loop
     controllers = {"LPV-MPC": TimedController(protocol.mpc(params)),
                    "NMPC": TimedController(nmpc_for(protocol, params, **nmpc_kwargs))}
     refs = {"step": (step(), protocol.duration), "fourier": (fourier(**protocol.fourier), protocol.trajectory_duration)}
@@ -609,9 +664,9 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
             resp = simulate(ctrl, protocol.plant(), ref, duration)
             responses[(name, task)] = resp
             cost.append({"controller": name, "task": task, **ctrl.summary()})
+            unsolved[(name, task)] = ctrl.n_nonfinite
             if name == "NMPC":
                 stats[task] = list(ctrl.controller.stats)
-                unsolved[task] = ctrl.controller.n_failures
     step_rows, track_rows = [], []
     for name in controllers:
         if "step" in tasks:
@@ -622,7 +677,7 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
                               "ts_link1": m.settling_time[0, 0], "ts_link2": m.settling_time[0, 1],
                               "tr_link1": m.rise_time[0, 0], "tr_link2": m.rise_time[0, 1],
                               "max_abs_u": float(np.abs(r.u).max()), "diverged": bool(r.diverged[0]),
-                              "unsolved": unsolved["step"] if name == "NMPC" else 0})
+                              "unsolved": unsolved[(name, "step")]})
         if "fourier" in tasks:
             ts = tracking_summary(responses[(name, "fourier")], after=protocol.transient)
             ts.insert(0, "controller", name)
