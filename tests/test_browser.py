@@ -185,7 +185,8 @@ _MATH_REPORT = r"""async () => {
       problems.push(`${where}: MathJax error: ${e.getAttribute("data-mjx-error") || e.textContent}`));
   });
   const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT, {acceptNode: n =>
-    n.parentElement.closest("pre, code, script, style, textarea, mjx-container, .math, .highlight") ?
+    // #search-results: Sphinx's search shows plain-text excerpts of the sources, where math is never typeset
+    n.parentElement.closest("pre, code, script, style, textarea, mjx-container, .math, .highlight, #search-results") ?
       NodeFilter.FILTER_REJECT : NodeFilter.FILTER_ACCEPT});
   while (walker.nextNode()) {
     const text = walker.currentNode.textContent;
