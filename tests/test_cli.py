@@ -206,3 +206,38 @@ def test_study_refuses_to_mix_budgets_in_one_directory(tmp_path, capsys):
     assert main(["study", "--out", str(tmp_path), *STUDY_SMALL, "--seeds", "1", "--budget", "5",
                  "--no-progress"]) == 2
     assert "holds runs of another protocol or budget" in capsys.readouterr().err
+
+
+def test_study_orientation_mirrored_writes_its_own_resumable_files(tmp_path):
+    out = tmp_path / "s"
+    small = [*STUDY_SMALL[:8], "--optimizers", "tso", "--controllers", "ctc"]
+    assert main(["study", "--out", str(out), *small, "--no-progress"]) == 0
+    plain = (out / "study.csv").read_bytes()
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["study", "--out", str(out), *small, "--orientation", "mirrored"]) == 0
+    assert "study (mirrored)" in err.getvalue() and "2/2" in err.getvalue()
+    assert "2 runs in" in err.getvalue() and "study_mirrored.csv" in err.getvalue()
+    assert (out / "study.csv").read_bytes() == plain                  # the plain study is left alone
+    runs = pd.read_csv(out / "study_mirrored.csv")
+    assert list(runs.columns[-1:]) == ["orientation"] and set(runs["orientation"]) == {"mirrored"}
+    from tsompc.study import run_seed
+
+    assert list(runs["seed"]) == [run_seed(3, "tso", "ctc", r, "mirrored") for r in range(2)]
+    assert main(["study", "--out", str(out), *small, "--seeds", "3", "--orientation", "mirrored",
+                 "--no-progress"]) == 0
+    runs3 = pd.read_csv(out / "study_mirrored.csv")
+    pd.testing.assert_frame_equal(runs3.iloc[:2], runs)
+    record = json.loads((out / "study_mirrored_provenance.json").read_text())
+    assert record["orientation"] == "mirrored" and "lb + ub - y" in record["orientation_rule"]
+    assert "replicate, 1)" in record["seed_rule"] and record["files"] == ["study_mirrored.csv",
+                                                                          "study_mirrored_convergence.csv"]
+    assert [s["runs_total_after"] for s in record["sessions"]] == [2, 3]
+    assert "orientation" not in json.loads((out / "study_provenance.json").read_text())
+
+
+def test_study_refuses_an_unknown_orientation(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["study", "--out", str(tmp_path), "--orientation", "flipped"])
+    assert exc.value.code == 2 and "invalid choice: 'flipped'" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.csv"))

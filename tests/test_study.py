@@ -1,6 +1,6 @@
-"""Tests of tsompc.study: seeds, the evaluation budget, resumability, the statistics (Holm,
-A12, quantiles with inf, the rank decomposition) and that rows of book/data/study.csv are
-reproduced from their own seeds."""
+"""Tests of tsompc.study: seeds, the evaluation budget, resumability, the orientation of the
+box, the statistics (Holm, A12, quantiles with inf, the rank decomposition) and that rows of
+book/data/study.csv and study_mirrored.csv are reproduced from their own seeds."""
 
 from pathlib import Path
 
@@ -24,12 +24,16 @@ from tsompc.study import (
     holm,
     inf_quantile,
     load_runs,
+    orientation_effect,
+    oriented_objective,
     pairwise,
     rank_anova,
     run_one,
     run_seed,
     run_study,
+    study_files,
     summary,
+    to_physical,
 )
 
 BOOK_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
@@ -52,10 +56,22 @@ def test_run_seed_is_the_seed_sequence_of_its_own_key():
     ((2022, "tso", "pid", 0), "controller must be one of ctc, mpc"),
     ((2022, "tso", "ctc", -1), "replicate must be an integer >= 0"),
     ((-3, "tso", "ctc", 0), "root_seed must be an integer >= 0"),
+    ((2022, "tso", "ctc", 0, "flipped"), "orientation must be one of plain, mirrored"),
 ])
 def test_run_seed_rejects_bad_keys(args, match):
     with pytest.raises(ValueError, match=match):
         run_seed(*args)
+
+
+def test_mirrored_seeds_extend_the_key_and_leave_the_plain_seeds_alone():
+    i = STUDY_OPTIMIZERS.index("gwo")
+    plain = np.random.SeedSequence(2022, spawn_key=(i, 0, 4)).generate_state(1, np.uint32)[0]
+    mirrored = np.random.SeedSequence(2022, spawn_key=(i, 0, 4, 1)).generate_state(1, np.uint32)[0]
+    assert run_seed(2022, "gwo", "ctc", 4) == run_seed(2022, "gwo", "ctc", 4, "plain") == int(plain)
+    assert run_seed(2022, "gwo", "ctc", 4, "mirrored") == int(mirrored) != int(plain)
+    every = {run_seed(2022, o, c, r, m) for o in STUDY_OPTIMIZERS for c in STUDY_CONTROLLERS for r in range(30)
+             for m in study.ORIENTATIONS}
+    assert len(every) == 2 * len(STUDY_OPTIMIZERS) * len(STUDY_CONTROLLERS) * 30
 
 
 def test_capped_best_takes_the_first_budget_evaluations():
@@ -127,6 +143,93 @@ def test_run_one_rejects_bad_arguments(kwargs, match):
 
 
 # --------------------------------------------------------------------------------------
+# the orientation of the box
+# --------------------------------------------------------------------------------------
+
+LB, UB = Protocol().bounds("mpc")                   # (0.1, 0.1, 0, 0) .. 50
+
+
+def test_to_physical_swaps_the_corners_and_stays_in_the_box():
+    assert np.array_equal(to_physical(LB, LB, UB), UB)
+    np.testing.assert_allclose(to_physical(UB, LB, UB), LB, rtol=0, atol=1e-13)    # lb + ub - ub rounds
+    assert np.array_equal(to_physical(UB, LB, UB)[2:], [0.0, 0.0])                   # exact where lb = 0
+    y = np.array([[1.5, 2.25, 0.0, 49.5], [25.05, 10.0, 25.0, 3.0]])
+    x = to_physical(y, LB, UB)
+    np.testing.assert_allclose(x, LB + UB - y, rtol=0, atol=1e-13)
+    assert np.all((x >= LB) & (x <= UB))
+    assert to_physical(y, LB, UB, "plain") is not None and np.array_equal(to_physical(y, LB, UB, "plain"), y)
+
+
+@given(st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4))
+@settings(max_examples=60, deadline=None)
+def test_to_physical_is_its_own_inverse_up_to_rounding(u):
+    y = LB + (UB - LB) * np.array(u)
+    x = to_physical(y, LB, UB)
+    assert np.all((x >= LB) & (x <= UB))
+    np.testing.assert_allclose(to_physical(x, LB, UB), y, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: to_physical([[1.0, 2.0, 3.0, 4.0]], LB, UB, "rotated"), "orientation must be one of plain, mirrored"),
+    (lambda: to_physical([[1.0, 2.0, 3.0]], LB, UB), "lb and ub must be 1-D arrays of the length of y's rows"),
+    (lambda: to_physical([[1.0, 2.0, 3.0, 4.0]], UB, LB), "with lb < ub"),
+    (lambda: oriented_objective(np.sum, LB, UB, "upside-down"), "orientation must be one of plain, mirrored"),
+    (lambda: study_files("mirror"), "orientation must be one of plain, mirrored"),
+    (lambda: run_one("tso", "ctc", 0, TINY, orientation="mirror"), "orientation must be one of plain, mirrored"),
+    (lambda: run_study(TINY, orientation="Mirrored"), "orientation must be one of plain, mirrored"),
+])
+def test_orientation_is_validated(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_the_fod_of_a_design_does_not_depend_on_the_orientation():
+    """The mirrored objective at y is the plain objective at the design x = lb + ub - y, bit for bit."""
+    short = Protocol(duration=1.0)
+    for kind, f in (("ctc", ctc_objective(short)), ("mpc", mpc_objective(short))):
+        lb, ub = short.bounds(kind)
+        X = np.array([[2.5, 1.25, 17.5, 3.0], [40.0, 9.5, 30.25, 12.0], [48.0, 20.0, 1.5, 0.75]])
+        Y = lb + ub - X
+        assert np.array_equal(to_physical(Y, lb, ub), X)      # this X survives the round trip exactly
+        g = oriented_objective(f, lb, ub)
+        np.testing.assert_array_equal(g(Y), f(X))
+        assert oriented_objective(f, lb, ub, "plain") is f
+
+
+@pytest.mark.parametrize("optimizer", ["tso", "hho"])
+def test_a_mirrored_run_is_the_optimizer_on_the_mirrored_objective(optimizer):
+    """Independently of run_one: the optimizer minimising f(lb + ub - y) from the mirrored seed;
+    the row reports the physical design, whose plain FoD is the row's FoD."""
+    row, _ = run_one(optimizer, "ctc", 3, TINY, orientation="mirrored", budget=10_000)
+    f = ctc_objective(TINY)
+    lb, ub = TINY.bounds("ctc")
+    seed = run_seed(TINY.root_seed, optimizer, "ctc", 3, "mirrored")
+    res = make_optimizer(optimizer, lb, ub, n_agents=TINY.n_agents, n_iter=TINY.n_iter,
+                         seed=seed).optimize(oriented_objective(f, lb, ub))
+    params = np.array([row[f"p{k}"] for k in range(1, 5)])
+    assert row["orientation"] == "mirrored" and row["seed"] == seed
+    assert row["fod"] == row["fod_full"] == res.f == f(params[None])[0]
+    np.testing.assert_array_equal(params, to_physical(res.x, lb, ub))
+    plain, _ = run_one(optimizer, "ctc", 3, TINY, budget=10_000)
+    assert plain["orientation"] == "plain" and plain["seed"] != seed and plain["fod"] != row["fod"]
+
+
+def test_orientation_effect_on_synthetic_runs():
+    plain = _synthetic({("tso", "ctc"): [1, 2, 3], ("gwo", "ctc"): [1, 2, 3], ("tso", "mpc"): [0.1, 0.2, np.inf]})
+    mirrored = _synthetic({("tso", "ctc"): [4, 5, 6], ("gwo", "ctc"): [1, 2, 3], ("tso", "mpc"): [np.inf] * 3})
+    e = orientation_effect(plain, mirrored).set_index(["controller", "optimizer"])
+    assert list(e.index) == [("ctc", "tso"), ("ctc", "gwo"), ("mpc", "tso")]
+    assert e.loc[("ctc", "tso"), "a12_plain_beats_mirrored"] == 1.0
+    assert e.loc[("ctc", "gwo"), "a12_plain_beats_mirrored"] == 0.5 and e.loc[("ctc", "gwo"), "p"] == 1.0
+    assert e.loc[("mpc", "tso"), "a12_plain_beats_mirrored"] == pytest.approx((6 + 1.5) / 9)
+    assert e.loc[("mpc", "tso"), "median_mirrored"] == np.inf and e.loc[("mpc", "tso"), "success_plain"] == 2 / 3
+    assert e.loc[("mpc", "tso"), "p_holm"] == e.loc[("mpc", "tso"), "p"]        # a family of one
+    assert e.loc[("ctc", "tso"), "p_holm"] == pytest.approx(min(1.0, 2 * e.loc[("ctc", "tso"), "p"]))
+    with pytest.raises(ValueError, match="share no controller and optimizer"):
+        orientation_effect(plain[plain["controller"] == "mpc"], mirrored[mirrored["controller"] == "ctc"])
+
+
+# --------------------------------------------------------------------------------------
 # the study runner
 # --------------------------------------------------------------------------------------
 
@@ -150,6 +253,29 @@ def test_run_study_resumes_without_recomputing(tmp_path, monkeypatch):
     calls.clear()
     run_study(TINY, out=b, **kw)
     assert calls == [] and not list(b.glob("*.tmp"))
+
+
+def test_a_mirrored_study_has_its_own_files_and_resumes(tmp_path):
+    kw = {"optimizers": ["tso"], "controllers": ["ctc"], "seeds": 2}
+    plain, _ = run_study(TINY, out=tmp_path, **kw)
+    before = (tmp_path / "study.csv").read_bytes()
+    mirrored, curves = run_study(TINY, out=tmp_path, orientation="mirrored", **kw)
+    assert study_files("mirrored") == {"runs": "study_mirrored.csv", "curves": "study_mirrored_convergence.csv",
+                                       "provenance": "study_mirrored_provenance.json"}
+    assert (tmp_path / "study.csv").read_bytes() == before
+    stored = load_runs(tmp_path / "study_mirrored.csv")
+    assert list(stored.columns) == [*study.RUN_COLUMNS, "orientation"] and set(stored["orientation"]) == {"mirrored"}
+    assert set(pd.read_csv(tmp_path / "study_mirrored_convergence.csv")["orientation"]) == {"mirrored"}
+    assert len(curves) == 2 * 3
+    assert list(stored["seed"]) == [run_seed(5, "tso", "ctc", r, "mirrored") for r in range(2)]
+    assert not set(stored["fod"]) & set(plain["fod"])
+    # resumed with one more seed: only that run is made, the first two rows are kept
+    more, _ = run_study(TINY, out=tmp_path, orientation="mirrored", **{**kw, "seeds": 3})
+    pd.testing.assert_frame_equal(more.iloc[:2], mirrored)
+    # a plain file cannot pass for a mirrored one
+    (tmp_path / "study_mirrored.csv").write_bytes(before)
+    with pytest.raises(ValueError, match="is not a study of orientation 'mirrored'"):
+        run_study(TINY, out=tmp_path, orientation="mirrored", **kw)
 
 
 def test_run_study_refuses_to_mix_protocols(tmp_path):
@@ -334,3 +460,30 @@ def test_book_study_rows_are_reproduced_from_their_seeds(optimizer, controller, 
     assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
     np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)],
                                   stored[["p1", "p2", "p3", "p4"]].to_numpy(float))
+
+
+def test_book_mirrored_study_is_complete_with_its_own_seeds_and_provenance():
+    mirrored = load_runs(BOOK_DATA / "study_mirrored.csv")
+    assert list(mirrored.columns) == [*study.RUN_COLUMNS, "orientation"] and set(mirrored["orientation"]) == {"mirrored"}
+    assert len(mirrored) == len(STUDY_OPTIMIZERS) * len(STUDY_CONTROLLERS) * 30
+    assert mirrored.groupby(["optimizer", "controller"]).size().eq(30).all()
+    assert set(mirrored["config_id"]) == {config_id(Protocol())} and set(mirrored["budget"]) == {1500}
+    assert all(s == run_seed(2022, o, c, r, "mirrored") for o, c, r, s in
+               mirrored[["optimizer", "controller", "replicate", "seed"]].itertuples(index=False))
+    record = study.read_provenance(BOOK_DATA, "mirrored")
+    assert record["orientation"] == "mirrored" and record["config_id"] == config_id(Protocol())
+    assert record["files"] == ["study_mirrored.csv", "study_mirrored_convergence.csv"]
+    assert len(pd.read_csv(BOOK_DATA / "study_mirrored_convergence.csv")) == len(mirrored) * 50
+
+
+@pytest.mark.parametrize("optimizer, replicate", [("tso", 5), ("hho", 11)])
+def test_book_mirrored_rows_are_reproduced_from_their_seeds(optimizer, replicate):
+    """Two mirrored CTC rows, re-run from their seeds; the stored design's plain FoD is the row's."""
+    mirrored = load_runs(BOOK_DATA / "study_mirrored.csv")
+    stored = mirrored.set_index(["optimizer", "controller", "replicate"]).loc[(optimizer, "ctc", replicate)]
+    row, _ = run_one(optimizer, "ctc", replicate, Protocol(), orientation="mirrored")
+    x = stored[["p1", "p2", "p3", "p4"]].to_numpy(float)
+    assert row["seed"] == stored["seed"] and row["fod"] == stored["fod"] and row["fod_full"] == stored["fod_full"]
+    assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
+    np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)], x)
+    assert ctc_objective(Protocol())(x[None])[0] == stored["fod"]

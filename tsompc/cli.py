@@ -18,6 +18,13 @@ controllers x ``--seeds`` replicates at one evaluation budget) and writes
 skipped, and both CSV files are rewritten atomically after every finished run::
 
     python -m tsompc study --out book/data --seeds 30 --jobs 2
+
+``--orientation mirrored`` runs the same study with every search box mirrored (the optimizer
+proposes ``y``, the design ``lb + ub - y`` is simulated; see :mod:`tsompc.study`) into
+``DIR/study_mirrored.csv``, ``DIR/study_mirrored_convergence.csv`` and
+``DIR/study_mirrored_provenance.json``, next to the plain files and as resumable::
+
+    python -m tsompc study --out book/data --seeds 30 --jobs 2 --orientation mirrored
 """
 
 from __future__ import annotations
@@ -121,7 +128,7 @@ def _parser() -> argparse.ArgumentParser:
                           "plant (Dormand-Prince, exact ZOH model)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
 
-    from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+    from .study import ORIENTATIONS, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
 
     st = sub.add_parser("study", help="the factorial study: every optimizer x both controllers, many seeds",
                         description="Tune every controller with every optimizer from --seeds seeds at one "
@@ -139,6 +146,9 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
     st.add_argument("--n-iter", type=int, default=None, help="iterations of each optimizer's schedule (default 50)")
     st.add_argument("--seed", type=int, default=None, help="root seed (default 2022)")
+    st.add_argument("--orientation", choices=ORIENTATIONS, default="plain",
+                    help="the search box as the optimizers see it: plain (default) or mirrored (the design "
+                         "lb + ub - y is simulated for the optimizer's y; files study_mirrored*.csv/json)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -175,7 +185,7 @@ def main(argv=None) -> int:
 
 def _study(args, argv) -> int:
     from .experiments import Protocol
-    from .study import provenance_record, read_provenance, run_study
+    from .study import provenance_record, read_provenance, run_study, study_files
 
     changes = {k: v for k, v in (("n_agents", args.n_agents), ("n_iter", args.n_iter), ("root_seed", args.seed))
                if v is not None}
@@ -187,7 +197,7 @@ def _study(args, argv) -> int:
             raise ValueError(f"--jobs must be an integer >= 1; got {args.jobs}")
         if args.budget is not None and args.budget < 1:
             raise ValueError(f"--budget must be an integer >= 1; got {args.budget}")
-        previous = read_provenance(args.out)
+        previous = read_provenance(args.out, args.orientation)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -195,7 +205,8 @@ def _study(args, argv) -> int:
     t0 = time.perf_counter()
     try:
         runs, _ = run_study(protocol, optimizers=args.optimizers, controllers=args.controllers, seeds=args.seeds,
-                            budget=args.budget, jobs=args.jobs, out=args.out, progress=not args.no_progress)
+                            budget=args.budget, jobs=args.jobs, out=args.out, progress=not args.no_progress,
+                            orientation=args.orientation)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -204,7 +215,8 @@ def _study(args, argv) -> int:
     command = ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)]
     record = provenance_record(protocol, budget=budget, seeds=args.seeds, optimizers=args.optimizers,
                                controllers=args.controllers, argv=command, jobs=args.jobs, elapsed=elapsed,
-                               git=checkout, previous=previous, n_runs=len(runs))
-    (Path(args.out) / "study_provenance.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    print(f"{len(runs)} runs in {args.out / 'study.csv'} ({elapsed:.1f} s)", file=sys.stderr)
+                               git=checkout, previous=previous, n_runs=len(runs), orientation=args.orientation)
+    names = study_files(args.orientation)
+    (Path(args.out) / names["provenance"]).write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    print(f"{len(runs)} runs in {args.out / names['runs']} ({elapsed:.1f} s)", file=sys.stderr)
     return 0

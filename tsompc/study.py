@@ -4,6 +4,8 @@
     row, curve = run_one("tso", "mpc", 0, protocol)              # one run, from its own seed
     runs, curves = run_study(protocol, seeds=30, jobs=2, out="results/study")
     summary(runs); pairwise(runs); controller_effect(runs); rank_anova(runs)
+    mirrored, _ = run_study(protocol, orientation="mirrored", jobs=2, out="results/study")
+    orientation_effect(runs, mirrored)                           # plain against mirrored box
 
 The paper changes the controller and the optimizer together (TSO-MPC against X-CTC).
 Here each of the :data:`STUDY_OPTIMIZERS` tunes each of the :data:`STUDY_CONTROLLERS`
@@ -33,6 +35,19 @@ the worst value (tied among themselves), quantiles are inf where they reach an i
 Pairwise comparisons are two-sided Mann-Whitney U tests (independent seeds), with Holm's
 step-down correction (:func:`holm`) within each family, and the Vargha-Delaney effect size
 (:func:`a12`).
+
+**Orientation of the box.**  A run can see its search box *mirrored* (``orientation="mirrored"``):
+the optimizer proposes ``y`` in the same box ``[lb, ub]`` and the objective simulates the design
+``x = lb + ub - y`` (:func:`to_physical`), so the corner at the lower bounds and the one at the upper
+bounds trade places.  The problem is the same, only its orientation relative to the optimizer's
+coordinates changes; an optimizer that is biased towards one part of its box (as TSO, GWO and HHO
+are towards the origin) is helped or hindered by it.  Rows always report the physical ``x`` that
+was simulated, so a row's FoD is the plain objective of its ``p1..p4``.  Mirrored runs have their
+own seeds (:func:`run_seed` with ``orientation="mirrored"``: the spawn key gets a fourth entry 1),
+independent of the plain runs', and are stored in their own files (``study_mirrored.csv``,
+``study_mirrored_convergence.csv``, ``study_mirrored_provenance.json``, :func:`study_files`) with
+the column ``orientation``; the plain files, rows and seeds are exactly what they were before the
+factor existed.  :func:`orientation_effect` compares the two per optimizer and controller.
 """
 
 from __future__ import annotations
@@ -55,7 +70,7 @@ __all__ = [
     "STUDY_OPTIMIZERS", "STUDY_CONTROLLERS", "RUN_COLUMNS", "CURVE_COLUMNS", "run_seed", "capped_best",
     "run_one", "run_study", "load_runs", "holm", "a12", "inf_quantile", "summary", "pairwise",
     "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
-    "read_provenance",
+    "read_provenance", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
 ]
 
 #: The optimizers of the study: the paper's five and the three baselines, in this order (seeds depend on it).
@@ -68,6 +83,8 @@ RUN_COLUMNS = ("optimizer", "controller", "replicate", "seed", "budget", "fod", 
 #: Columns of a convergence row (one line of ``study_convergence.csv``).
 CURVE_COLUMNS = ("optimizer", "controller", "replicate", "n_evals", "best_fod")
 _KEY = ["optimizer", "controller", "replicate"]
+#: Orientations of the search box seen by the optimizer (see the module docstring).
+ORIENTATIONS = ("plain", "mirrored")
 
 
 def _choice(name: str, value, allowed) -> str:
@@ -90,17 +107,70 @@ def _budget(protocol, budget) -> int:
     return protocol.n_agents * protocol.n_iter if budget is None else positive_int("budget", budget)
 
 
-def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int) -> int:
+def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int, orientation: str = "plain") -> int:
     """The integer seed of one run: ``SeedSequence(root_seed, spawn_key=(i, j, replicate))``.
 
     ``i`` and ``j`` are the positions of ``optimizer`` in :data:`STUDY_OPTIMIZERS` and of
     ``controller`` in :data:`STUDY_CONTROLLERS`; the seed is the first uint32 of the sequence.
+    A ``"mirrored"`` run's key has a fourth entry, 1: ``(i, j, replicate, 1)``, so that its seed
+    is independent of the plain run's (whose key, and seed, are those of the study without the
+    orientation factor).
     """
     root = positive_int("root_seed", root_seed, minimum=0)
     i = STUDY_OPTIMIZERS.index(_choice("optimizer", optimizer, STUDY_OPTIMIZERS))
     j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
     r = positive_int("replicate", replicate, minimum=0)
-    return int(np.random.SeedSequence(root, spawn_key=(i, j, r)).generate_state(1, np.uint32)[0])
+    key = (i, j, r) if _choice("orientation", orientation, ORIENTATIONS) == "plain" else (i, j, r, 1)
+    return int(np.random.SeedSequence(root, spawn_key=key).generate_state(1, np.uint32)[0])
+
+
+def to_physical(y, lb, ub, orientation: str = "mirrored") -> np.ndarray:
+    """The design ``x`` simulated for the optimizer's point ``y`` (rows of shape (..., d)).
+
+    ``"plain"``: ``x = y``.  ``"mirrored"``: ``x = (lb + ub) - y``, clipped to ``[lb, ub]`` (the
+    subtraction can leave the box by a rounding error).  The map is its own inverse up to rounding:
+    ``y = lb`` gives ``ub`` exactly, ``y = ub`` gives ``lb`` up to one rounding of ``lb + ub``
+    (exactly where ``lb = 0``).
+    """
+    _choice("orientation", orientation, ORIENTATIONS)
+    y = np.asarray(y, dtype=float)
+    if orientation == "plain":
+        return y
+    lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
+    if lb.shape != ub.shape or lb.ndim != 1 or y.shape[-1:] != lb.shape or not np.all(lb < ub):
+        raise ValueError(f"lb and ub must be 1-D arrays of the length of y's rows with lb < ub; got "
+                         f"{lb.tolist()}, {ub.tolist()} for y of shape {y.shape}")
+    return np.clip((lb + ub) - y, lb, ub)
+
+
+def oriented_objective(f, lb, ub, orientation: str = "mirrored"):
+    """The objective the optimizer sees: ``y -> f(to_physical(y, lb, ub, orientation))``.
+
+    ``f`` maps a population (m, d) to m values; for ``"plain"`` it is returned unchanged.
+    """
+    if _choice("orientation", orientation, ORIENTATIONS) == "plain":
+        return f
+    lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
+
+    def mirrored(Y):
+        return f(to_physical(Y, lb, ub, "mirrored"))
+
+    return mirrored
+
+
+def study_files(orientation: str = "plain") -> dict:
+    """File names of a study of one orientation: ``{"runs", "curves", "provenance"}``.
+
+    ``study.csv``, ``study_convergence.csv``, ``study_provenance.json`` for ``"plain"``;
+    ``study_mirrored.csv``, ``study_mirrored_convergence.csv``, ``study_mirrored_provenance.json``
+    for ``"mirrored"``.
+    """
+    stem = "study" if _choice("orientation", orientation, ORIENTATIONS) == "plain" else f"study_{orientation}"
+    return {"runs": f"{stem}.csv", "curves": f"{stem}_convergence.csv", "provenance": f"{stem}_provenance.json"}
+
+
+def _columns(orientation: str, base) -> list:
+    return list(base) if orientation == "plain" else [*base, "orientation"]
 
 
 def capped_best(values, budget: int) -> tuple[int, float]:
@@ -120,7 +190,7 @@ def capped_best(values, budget: int) -> tuple[int, float]:
 
 
 def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, budget: int | None = None,
-            curve_step: int | None = None) -> tuple[dict, pd.DataFrame]:
+            curve_step: int | None = None, orientation: str = "plain") -> tuple[dict, pd.DataFrame]:
     """Tune ``controller`` with ``optimizer`` from the seed of ``replicate``, cut at ``budget`` evaluations.
 
     Parameters
@@ -136,35 +206,42 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
         Objective evaluations charged to the run (default ``n_agents * n_iter``).
     curve_step : int, optional
         Spacing in evaluations of the convergence curve (default ``n_agents``).
+    orientation : {"plain", "mirrored"}, optional
+        The box as the optimizer sees it (default ``"plain"``); ``"mirrored"``: it proposes ``y``
+        and the design ``x = lb + ub - y`` is simulated (:func:`oriented_objective`).  The run's
+        seed is :func:`run_seed` of this orientation.
 
     Returns
     -------
     row : dict
-        The :data:`RUN_COLUMNS`: ``fod`` the best FoD within the budget, ``success`` whether it
-        is finite, ``nfev`` the evaluations counted (``min(budget, nfev_full)``), ``p1..p4`` its
-        parameters (``Q1, Q2, R1, R2`` or ``kp1, kd1, kp2, kd2``; NaN if none is finite), and the
-        uncut run's ``fod_full``, ``nfev_full``, ``nit_full``.
+        The :data:`RUN_COLUMNS` and ``orientation``: ``fod`` the best FoD within the budget,
+        ``success`` whether it is finite, ``nfev`` the evaluations counted
+        (``min(budget, nfev_full)``), ``p1..p4`` its physical parameters (``Q1, Q2, R1, R2`` or
+        ``kp1, kd1, kp2, kd2``, the simulated ``x`` whatever the orientation; NaN if none is
+        finite), and the uncut run's ``fod_full``, ``nfev_full``, ``nit_full``.
     curve : DataFrame
-        :data:`CURVE_COLUMNS`: best FoD so far after ``curve_step, 2 curve_step, ...`` evaluations,
-        up to the budget.
+        :data:`CURVE_COLUMNS` (and ``orientation`` unless plain): best FoD so far after
+        ``curve_step, 2 curve_step, ...`` evaluations, up to the budget.
     """
     from .experiments import config_id, ctc_objective, mpc_objective
     from .optim import make_optimizer
 
     _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
     _choice("controller", controller, STUDY_CONTROLLERS)
+    _choice("orientation", orientation, ORIENTATIONS)
     protocol = _protocol(protocol)
     budget = _budget(protocol, budget)
     step = protocol.n_agents if curve_step is None else positive_int("curve_step", curve_step)
-    seed = run_seed(protocol.root_seed, optimizer, controller, replicate)
+    seed = run_seed(protocol.root_seed, optimizer, controller, replicate, orientation)
     f = mpc_objective(protocol) if controller == "mpc" else ctc_objective(protocol)
     lb, ub = protocol.bounds(controller)
     opt = make_optimizer(optimizer, lb, ub, n_agents=protocol.n_agents, n_iter=protocol.n_iter, seed=seed)
     xs, vs = [], []
 
-    def recorded(X):
+    def recorded(Y):
+        X = np.array(to_physical(Y, lb, ub, orientation), dtype=float)     # the designs simulated
         v = np.asarray(f(X), dtype=float)
-        xs.append(np.array(X, dtype=float))
+        xs.append(X)
         vs.append(v.copy())
         return v
 
@@ -176,12 +253,13 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
            "budget": budget, "fod": best, "success": bool(np.isfinite(best)), "nfev": int(min(budget, v.size)),
            **{f"p{k + 1}": float(params[k]) for k in range(4)},
            "fod_full": float(res.f), "nfev_full": int(res.n_evals), "nit_full": int(res.nit),
-           "config_id": config_id(protocol), "tsompc_version": __version__}
+           "config_id": config_id(protocol), "tsompc_version": __version__, "orientation": orientation}
     clean = np.where(np.isfinite(v), v, np.inf)
     running = np.minimum.accumulate(clean)
     marks = np.arange(step, min(budget, v.size) + 1, step)
     curve = pd.DataFrame({"optimizer": optimizer, "controller": controller, "replicate": int(replicate),
-                          "n_evals": marks, "best_fod": running[marks - 1]}, columns=list(CURVE_COLUMNS))
+                          "n_evals": marks, "best_fod": running[marks - 1], "orientation": orientation},
+                         columns=_columns(orientation, CURVE_COLUMNS))
     return row, curve
 
 
@@ -212,7 +290,7 @@ def _append(df: pd.DataFrame, new: pd.DataFrame) -> pd.DataFrame:
 
 
 def load_runs(path) -> pd.DataFrame:
-    """Read a ``study.csv`` (one row per run, :data:`RUN_COLUMNS`) with FoD ``inf`` restored."""
+    """Read a ``study.csv`` or ``study_mirrored.csv`` (one row per run, :data:`RUN_COLUMNS`)."""
     df = pd.read_csv(path)
     missing = [c for c in RUN_COLUMNS if c not in df]
     if missing:
@@ -221,7 +299,8 @@ def load_runs(path) -> pd.DataFrame:
 
 
 def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_CONTROLLERS, seeds: int = 30,
-              budget: int | None = None, jobs: int = 1, out=None, progress: bool = False):
+              budget: int | None = None, jobs: int = 1, out=None, progress: bool = False,
+              orientation: str = "plain"):
     """Run every ``(optimizer, controller, replicate)`` not yet in ``out/study.csv``; return all runs.
 
     Parameters
@@ -243,6 +322,10 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
         resumes where it stopped and a finished one is byte-identical however it was run.
     progress : bool, optional
         A tqdm bar of finished runs on stderr.
+    orientation : {"plain", "mirrored"}, optional
+        The box as the optimizers see it (:func:`run_one`); a ``"mirrored"`` study is written to
+        ``study_mirrored.csv`` and ``study_mirrored_convergence.csv`` (:func:`study_files`), with
+        the column ``orientation``, and can share ``out`` with the plain one.
 
     Returns
     -------
@@ -261,48 +344,55 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
         raise ValueError("optimizers and controllers must each name at least one entry")
     seeds = positive_int("seeds", seeds)
     jobs = positive_int("jobs", jobs)
+    _choice("orientation", orientation, ORIENTATIONS)
+    names = study_files(orientation)
+    run_cols, curve_cols = _columns(orientation, RUN_COLUMNS), _columns(orientation, CURVE_COLUMNS)
     from .optim import OPTIMIZERS
 
     for o in opts:                                   # fail before the first run, not in the middle
         positive_int("n_agents", protocol.n_agents, minimum=OPTIMIZERS[o].min_agents)
-    runs = pd.DataFrame(columns=list(RUN_COLUMNS))
-    curves = pd.DataFrame(columns=list(CURVE_COLUMNS))
+    runs = pd.DataFrame(columns=run_cols)
+    curves = pd.DataFrame(columns=curve_cols)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        if (out / "study.csv").exists():
-            runs = load_runs(out / "study.csv")
+        if (out / names["runs"]).exists():
+            runs = load_runs(out / names["runs"])
             cid = config_id(protocol)
             bad = runs[(runs["config_id"] != cid) | (runs["budget"] != budget)]
             if len(bad):
-                raise ValueError(f"{out / 'study.csv'} holds runs of another protocol or budget "
+                raise ValueError(f"{out / names['runs']} holds runs of another protocol or budget "
                                  f"(config_id {bad['config_id'].iloc[0]}, budget {bad['budget'].iloc[0]}; "
                                  f"this study: {cid}, {budget}); use another --out")
-            if (out / "study_convergence.csv").exists():
-                curves = pd.read_csv(out / "study_convergence.csv")
+            if list(runs.columns) != run_cols or (orientation != "plain" and set(runs["orientation"]) - {orientation}):
+                raise ValueError(f"{out / names['runs']} is not a study of orientation {orientation!r}: "
+                                 f"its columns or orientations differ")
+            if (out / names["curves"]).exists():
+                curves = pd.read_csv(out / names["curves"])
     done = set(zip(runs["optimizer"], runs["controller"], runs["replicate"].astype(int)))
     # MPC runs cost several times a CTC run: start them first, to balance the workers
     tasks = [(o, c, r) for c in sorted(ctrls, key=lambda c: c != "mpc") for o in opts for r in range(seeds)
              if (o, c, r) not in done]
-    bar = tqdm(total=len(tasks), desc="study", unit="run", file=sys.stderr, disable=not progress)
+    desc = "study" if orientation == "plain" else f"study ({orientation})"
+    bar = tqdm(total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress)
 
     def collect(results):
         nonlocal runs, curves
         for row, curve in results:
-            runs = _sorted(_append(runs, pd.DataFrame([row], columns=list(RUN_COLUMNS))))
+            runs = _sorted(_append(runs, pd.DataFrame([row], columns=run_cols)))
             curves = _sorted(_append(curves, curve))
             if out is not None:
-                _atomic_csv(runs, out / "study.csv")
-                _atomic_csv(curves, out / "study_convergence.csv")
+                _atomic_csv(runs, out / names["runs"])
+                _atomic_csv(curves, out / names["curves"])
             bar.update()
 
     if jobs == 1 or len(tasks) <= 1:
-        collect(run_one(o, c, r, protocol, budget=budget) for o, c, r in tasks)
+        collect(run_one(o, c, r, protocol, budget=budget, orientation=orientation) for o, c, r in tasks)
     else:
         from joblib import Parallel, delayed
 
         collect(Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")(
-            delayed(run_one)(o, c, r, protocol, budget=budget) for o, c, r in tasks))
+            delayed(run_one)(o, c, r, protocol, budget=budget, orientation=orientation) for o, c, r in tasks))
     bar.close()
     runs = runs.astype({"replicate": int, "seed": np.int64, "budget": int, "nfev": int, "nfev_full": int,
                         "nit_full": int, "success": bool, "fod": float, "fod_full": float})
@@ -509,6 +599,37 @@ def controller_effect(runs: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
     return table, paired
 
 
+def orientation_effect(plain: pd.DataFrame, mirrored: pd.DataFrame) -> pd.DataFrame:
+    """Plain against mirrored box, per controller and optimizer (both studies must hold the cell).
+
+    Columns: controller, optimizer, n_plain, n_mirrored, median_plain, median_mirrored,
+    success_plain, success_mirrored, ``a12_plain_beats_mirrored`` (P(a plain run has a lower FoD
+    than a mirrored one); inf the worst), the two-sided Mann-Whitney p and ``p_holm``, its Holm
+    adjustment over the optimizers of the controller (one family per controller), and
+    ``significant`` (``p_holm <= 0.05``).
+    """
+    _check_runs(plain)
+    _check_runs(mirrored)
+    rows = []
+    for c in _ordered(plain["controller"], STUDY_CONTROLLERS):
+        fam = []
+        for o in _ordered(plain.loc[plain["controller"] == c, "optimizer"], STUDY_OPTIMIZERS):
+            x = plain.loc[(plain["controller"] == c) & (plain["optimizer"] == o), "fod"].to_numpy(float)
+            y = mirrored.loc[(mirrored["controller"] == c) & (mirrored["optimizer"] == o), "fod"].to_numpy(float)
+            if y.size == 0:
+                continue
+            fam.append({"controller": c, "optimizer": o, "n_plain": int(x.size), "n_mirrored": int(y.size),
+                        "median_plain": inf_quantile(x, 0.5), "median_mirrored": inf_quantile(y, 0.5),
+                        "success_plain": float(np.isfinite(x).mean()), "success_mirrored": float(np.isfinite(y).mean()),
+                        "a12_plain_beats_mirrored": a12(x, y), "p": _mwu(x, y)})
+        if fam:
+            adj = holm([r["p"] for r in fam])
+            rows += [{**r, "p_holm": float(a), "significant": bool(a <= 0.05)} for r, a in zip(fam, adj)]
+    if not rows:
+        raise ValueError("plain and mirrored runs share no controller and optimizer")
+    return pd.DataFrame(rows)
+
+
 def rank_anova(runs: pd.DataFrame) -> pd.DataFrame:
     """Two-way decomposition of the pooled ranks of the FoD: controller, optimizer, interaction.
 
@@ -587,11 +708,14 @@ def curve_bands(curves: pd.DataFrame, lower: float = 0.25, upper: float = 0.75) 
 
 
 def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controllers, argv, jobs: int,
-                      elapsed: float, git: dict, previous: dict | None = None, n_runs: int = 0) -> dict:
+                      elapsed: float, git: dict, previous: dict | None = None, n_runs: int = 0,
+                      orientation: str = "plain") -> dict:
     """The ``study_provenance.json`` record: versions, git, protocol, budget, seed rule, sessions.
 
     ``previous`` is the record found in the output directory; its ``sessions`` (one per
     invocation: command, git, jobs, elapsed, runs done) are kept and this one appended.
+    A ``"mirrored"`` study's record (``study_mirrored_provenance.json``) also states the
+    orientation and its rule; the plain record is unchanged.
     """
     import numba
     import scipy
@@ -601,7 +725,14 @@ def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controll
     session = {"command": list(argv), "git": git, "jobs": int(jobs), "elapsed_s": round(float(elapsed), 3),
                "runs_total_after": int(n_runs), "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     sessions = list(previous.get("sessions", [])) if previous else []
-    return {
+    names = study_files(orientation)
+    extra = {} if orientation == "plain" else {
+        "orientation": orientation,
+        "orientation_rule": "the optimizer proposes y in [lb, ub]; the design simulated and reported (p1..p4) "
+                            "is x = clip(lb + ub - y, lb, ub)",
+        "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in STUDY_CONTROLLERS, "
+                     "replicate, 1)).generate_state(1, uint32)[0]"}
+    record = {
         "tsompc_version": __version__,
         "config_id": config_id(protocol),
         "protocol": protocol.to_dict(),
@@ -615,13 +746,14 @@ def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controll
         "python": sys.version.split()[0],
         "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
                      "pandas": pd.__version__},
-        "files": ["study.csv", "study_convergence.csv"],
+        "files": [names["runs"], names["curves"]],
         "sessions": sessions + [session],
         "elapsed_s_total": round(sum(s["elapsed_s"] for s in sessions + [session]), 3),
     }
+    return {**record, **extra}
 
 
-def read_provenance(out) -> dict | None:
-    """The ``study_provenance.json`` in ``out``, or None."""
-    path = Path(out) / "study_provenance.json"
+def read_provenance(out, orientation: str = "plain") -> dict | None:
+    """The ``study_provenance.json`` (``study_mirrored_provenance.json``) in ``out``, or None."""
+    path = Path(out) / study_files(orientation)["provenance"]
     return json.loads(path.read_text()) if path.exists() else None
