@@ -187,6 +187,8 @@ def test_study_writes_resumes_and_stamps_provenance(tmp_path):
     (["--seeds", "0"], "--seeds must be an integer >= 1"),
     (["--jobs", "0"], "--jobs must be an integer >= 1"),
     (["--budget", "0"], "--budget must be an integer >= 1"),
+    (["--budget", "1501"], "--budget must be at most n_agents x n_iter = 1500; got 1501"),
+    (["--n-agents", "4", "--n-iter", "2", "--budget", "9"], "--budget must be at most n_agents x n_iter = 8; got 9"),
     (["--n-agents", "1"], "n_agents must be an integer >= 2"),
 ])
 def test_study_bad_arguments_exit_with_status_2(args, match, tmp_path, capsys):
@@ -241,3 +243,44 @@ def test_study_refuses_an_unknown_orientation(tmp_path, capsys):
         main(["study", "--out", str(tmp_path), "--orientation", "flipped"])
     assert exc.value.code == 2 and "invalid choice: 'flipped'" in capsys.readouterr().err
     assert not list(tmp_path.glob("*.csv"))
+
+
+def test_study_orientation_log_writes_its_own_files(tmp_path):
+    out = tmp_path / "s"
+    small = [*STUDY_SMALL[:8], "--optimizers", "tso", "--controllers", "ctc", "--no-progress"]
+    assert main(["study", "--out", str(out), *small, "--orientation", "log"]) == 0
+    runs = pd.read_csv(out / "study_log.csv")
+    assert set(runs["orientation"]) == {"log"} and not (out / "study.csv").exists()
+    from tsompc.study import run_seed
+
+    assert list(runs["seed"]) == [run_seed(3, "tso", "ctc", r, "log") for r in range(2)]
+    record = json.loads((out / "study_log_provenance.json").read_text())
+    assert record["orientation"] == "log" and "10**y" in record["orientation_rule"]
+    assert "1e-06" in record["orientation_rule"]
+    assert "replicate, 2)" in record["seed_rule"] and record["files"] == ["study_log.csv", "study_log_convergence.csv"]
+
+
+def test_an_interrupted_study_records_what_its_files_hold(tmp_path, monkeypatch):
+    """Ctrl-C after the first run: the provenance is written, from the stored runs, and the
+    interrupt propagates; the next session resumes and the record describes the files."""
+    import tsompc.study as study
+
+    original = study.run_study
+
+    def interrupted(*args, **kwargs):
+        original(*args, **{**kwargs, "optimizers": ["tso"], "seeds": 1})
+        raise KeyboardInterrupt
+
+    out = tmp_path / "s"
+    monkeypatch.setattr(study, "run_study", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        main(["study", "--out", str(out), *STUDY_SMALL, "--no-progress"])
+    record = json.loads((out / "study_provenance.json").read_text())
+    assert (record["optimizers"], record["controllers"], record["seeds"]) == (["tso"], ["ctc"], 1)
+    assert [(s["runs_total_after"], s["completed"]) for s in record["sessions"]] == [(1, False)]
+    monkeypatch.setattr(study, "run_study", original)
+    assert main(["study", "--out", str(out), *STUDY_SMALL[:8], "--optimizers", "gwo", "--controllers", "ctc",
+                 "--no-progress"]) == 0
+    record = json.loads((out / "study_provenance.json").read_text())
+    assert (record["optimizers"], record["seeds"]) == (["tso", "gwo"], 2)      # the file's, not the last call's
+    assert [(s["runs_total_after"], s["completed"]) for s in record["sessions"]] == [(1, False), (3, True)]

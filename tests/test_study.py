@@ -71,7 +71,14 @@ def test_mirrored_seeds_extend_the_key_and_leave_the_plain_seeds_alone():
     assert run_seed(2022, "gwo", "ctc", 4, "mirrored") == int(mirrored) != int(plain)
     every = {run_seed(2022, o, c, r, m) for o in STUDY_OPTIMIZERS for c in STUDY_CONTROLLERS for r in range(30)
              for m in study.ORIENTATIONS}
-    assert len(every) == 2 * len(STUDY_OPTIMIZERS) * len(STUDY_CONTROLLERS) * 30
+    assert len(every) == 3 * len(STUDY_OPTIMIZERS) * len(STUDY_CONTROLLERS) * 30
+
+
+def test_log_seeds_have_their_own_key():
+    i = STUDY_OPTIMIZERS.index("de")
+    log = np.random.SeedSequence(2022, spawn_key=(i, 1, 9, 2)).generate_state(1, np.uint32)[0]
+    assert run_seed(2022, "de", "mpc", 9, "log") == int(log)
+    assert len({run_seed(2022, "de", "mpc", 9, o) for o in study.ORIENTATIONS}) == 3
 
 
 def test_capped_best_takes_the_first_budget_evaluations():
@@ -105,7 +112,7 @@ def test_an_uncut_run_is_the_tuning_of_experiments_tune():
     np.testing.assert_array_equal(curve["n_evals"].to_numpy(), [4, 8, 12])
 
 
-@pytest.mark.parametrize("optimizer, budget", [("hho", 9), ("mo", 13), ("sbo", 10)])
+@pytest.mark.parametrize("optimizer, budget", [("hho", 9), ("mo", 11), ("sbo", 10)])
 def test_the_cut_equals_an_optimizer_stopped_at_the_budget(optimizer, budget):
     """Run the optimizer by ask/tell and stop it once it has spent ``budget`` evaluations,
     evaluating only the rows of the last batch that fit: the best found equals the row's fod."""
@@ -133,6 +140,7 @@ def test_the_cut_equals_an_optimizer_stopped_at_the_budget(optimizer, budget):
     ({"optimizer": "pso"}, "optimizer must be one of"),
     ({"controller": "lqr"}, "controller must be one of ctc, mpc"),
     ({"budget": 0}, "budget must be an integer >= 1"),
+    ({"budget": 13}, r"budget must be an integer in \[1, n_agents \* n_iter = 12\]; got 13"),
     ({"curve_step": 0}, "curve_step must be an integer >= 1"),
     ({"protocol": {"n_agents": 4}}, "protocol must be a tsompc.experiments.Protocol"),
 ])
@@ -200,7 +208,7 @@ def test_the_fod_of_a_design_does_not_depend_on_the_orientation():
 def test_a_mirrored_run_is_the_optimizer_on_the_mirrored_objective(optimizer):
     """Independently of run_one: the optimizer minimising f(lb + ub - y) from the mirrored seed;
     the row reports the physical design, whose plain FoD is the row's FoD."""
-    row, _ = run_one(optimizer, "ctc", 3, TINY, orientation="mirrored", budget=10_000)
+    row, _ = run_one(optimizer, "ctc", 3, TINY, orientation="mirrored")
     f = ctc_objective(TINY)
     lb, ub = TINY.bounds("ctc")
     seed = run_seed(TINY.root_seed, optimizer, "ctc", 3, "mirrored")
@@ -208,10 +216,98 @@ def test_a_mirrored_run_is_the_optimizer_on_the_mirrored_objective(optimizer):
                          seed=seed).optimize(oriented_objective(f, lb, ub))
     params = np.array([row[f"p{k}"] for k in range(1, 5)])
     assert row["orientation"] == "mirrored" and row["seed"] == seed
-    assert row["fod"] == row["fod_full"] == res.f == f(params[None])[0]
-    np.testing.assert_array_equal(params, to_physical(res.x, lb, ub))
-    plain, _ = run_one(optimizer, "ctc", 3, TINY, budget=10_000)
+    assert row["fod_full"] == res.f and row["fod"] == f(params[None])[0] >= res.f
+    if row["nfev_full"] == row["nfev"]:                 # TSO: uncut, the optimizer's own best
+        np.testing.assert_array_equal(params, to_physical(res.x, lb, ub))
+    plain, _ = run_one(optimizer, "ctc", 3, TINY)
     assert plain["orientation"] == "plain" and plain["seed"] != seed and plain["fod"] != row["fod"]
+
+
+def test_the_log_search_box_of_each_controller():
+    ylb, yub = study.search_box(LB, UB, "log")
+    np.testing.assert_array_equal(ylb, np.log10([0.1, 0.1, study.R_MIN, study.R_MIN]))
+    np.testing.assert_array_equal(yub, np.log10([50.0] * 4))
+    assert study.R_MIN == 1e-6 and ylb[2] == -6.0
+    clb, cub = Protocol().bounds("ctc")
+    np.testing.assert_array_equal(study.search_box(clb, cub, "log")[0], np.log10(clb))
+    for o in ("plain", "mirrored"):
+        assert all(np.array_equal(a, b) for a, b in zip(study.search_box(LB, UB, o), (LB, UB)))
+
+
+def test_to_physical_log_maps_the_log_box_onto_the_physical_box():
+    ylb, yub = study.search_box(LB, UB, "log")
+    assert np.array_equal(to_physical(ylb, LB, UB, "log"), [0.1, 0.1, 1e-6, 1e-6])
+    np.testing.assert_allclose(to_physical(yub, LB, UB, "log"), UB, rtol=1e-15, atol=0)   # 10**log10(50) rounds
+    y = np.array([[0.0, 1.0, -3.0, -6.0], [-1.0, np.log10(50.0), 1.0, -2.5]])
+    x = to_physical(y, LB, UB, "log")
+    np.testing.assert_allclose(x, 10.0 ** y, rtol=1e-15)
+    assert np.all((x >= np.maximum(LB, study.R_MIN)) & (x <= UB))
+
+
+@given(st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4))
+@settings(max_examples=60, deadline=None)
+def test_to_physical_log_is_monotone_and_in_the_box(u):
+    ylb, yub = study.search_box(LB, UB, "log")
+    y = ylb + (yub - ylb) * np.array(u)
+    x = to_physical(y, LB, UB, "log")
+    assert np.all((x >= np.maximum(LB, study.R_MIN)) & (x <= UB))
+    np.testing.assert_allclose(np.log10(x), y, rtol=0, atol=1e-12)
+
+
+def test_the_log_objective_is_the_plain_objective_of_the_physical_design():
+    """For the same physical x the log-space objective returns the plain FoD, bit for bit."""
+    short = Protocol(duration=1.0)
+    for kind, f in (("ctc", ctc_objective(short)), ("mpc", mpc_objective(short))):
+        lb, ub = short.bounds(kind)
+        ylb, yub = study.search_box(lb, ub, "log")
+        Y = ylb + (yub - ylb) * np.array([[0.2, 0.9, 0.1, 0.5], [0.95, 0.3, 0.05, 0.01], [0.0, 1.0, 0.0, 0.0]])
+        X = to_physical(Y, lb, ub, "log")
+        np.testing.assert_array_equal(oriented_objective(f, lb, ub, "log")(Y), f(X))
+
+
+@pytest.mark.parametrize("optimizer, controller, replicate", [("tso", "ctc", 1), ("tso", "mpc", 4)])
+def test_a_log_run_is_the_optimizer_on_the_log_objective(optimizer, controller, replicate):
+    """Independently of run_one: the optimizer in the log box from the log seed; the row reports
+    the physical design 10**y, whose plain FoD is the row's FoD."""
+    row, _ = run_one(optimizer, controller, replicate, TINY, orientation="log")
+    f = ctc_objective(TINY) if controller == "ctc" else mpc_objective(TINY)
+    lb, ub = TINY.bounds(controller)
+    seed = run_seed(TINY.root_seed, optimizer, controller, replicate, "log")
+    ylb, yub = np.log10(np.maximum(lb, 1e-6)), np.log10(ub)
+    res = make_optimizer(optimizer, ylb, yub, n_agents=TINY.n_agents, n_iter=TINY.n_iter,
+                         seed=seed).optimize(lambda Y: f(np.clip(10.0 ** Y, np.maximum(lb, 1e-6), ub)))
+    params = np.array([row[f"p{k}"] for k in range(1, 5)])
+    assert row["orientation"] == "log" and row["seed"] == seed and row["nfev"] == row["nfev_full"] == 12
+    assert row["fod"] == row["fod_full"] == res.f == f(params[None])[0]
+    np.testing.assert_array_equal(params, to_physical(res.x, lb, ub, "log"))
+    plain, _ = run_one(optimizer, controller, replicate, TINY)
+    assert plain["seed"] != seed and plain["fod"] != row["fod"]
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: study.search_box([0.0, 0.0], [1e-7, 1.0], "log"), r"ub must exceed R_MIN = 1e-06"),
+    (lambda: study.search_box([0.0, 0.0], [1.0], "log"), "lb and ub must be 1-D arrays"),
+    (lambda: study.search_box(LB, UB, "ln"), "orientation must be one of plain, mirrored, log"),
+    (lambda: to_physical([[1.0, 2.0, 3.0]], LB, UB, "log"), "for rows of length"),
+])
+def test_log_space_is_validated(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_a_log_study_has_its_own_files(tmp_path):
+    kw = {"optimizers": ["random"], "controllers": ["ctc"], "seeds": 2}
+    run_study(TINY, out=tmp_path, **kw)
+    run_study(TINY, out=tmp_path, orientation="mirrored", **kw)
+    log, curves = run_study(TINY, out=tmp_path, orientation="log", **kw)
+    assert study_files("log") == {"runs": "study_log.csv", "curves": "study_log_convergence.csv",
+                                  "provenance": "study_log_provenance.json"}
+    stored = load_runs(tmp_path / "study_log.csv")
+    assert set(stored["orientation"]) == {"log"} and len(curves) == 2 * 3
+    assert list(stored["seed"]) == [run_seed(5, "random", "ctc", r, "log") for r in range(2)]
+    with pytest.raises(ValueError, match="is not a study of orientation 'log'"):
+        (tmp_path / "study_log.csv").write_bytes((tmp_path / "study_mirrored.csv").read_bytes())
+        run_study(TINY, out=tmp_path, orientation="log", **kw)
 
 
 def test_orientation_effect_on_synthetic_runs():
@@ -242,17 +338,45 @@ def test_run_study_resumes_without_recomputing(tmp_path, monkeypatch):
     b = tmp_path / "b"
     b.mkdir()
     full.drop(index=3).to_csv(b / "study.csv", index=False, lineterminator="\n")
+    curves.to_csv(b / "study_convergence.csv", index=False, lineterminator="\n")   # the dropped run's curve stays
     calls = []
     original = study.run_one
     monkeypatch.setattr(study, "run_one", lambda *a, **k: calls.append(a[:3]) or original(*a, **k))
     resumed, _ = run_study(TINY, out=b, **kw)
     assert calls == [("random", "ctc", 1)]
-    assert (b / "study.csv").read_bytes() == (tmp_path / "a" / "study.csv").read_bytes()
+    for name in ("study.csv", "study_convergence.csv"):
+        assert (b / name).read_bytes() == (tmp_path / "a" / name).read_bytes()
     pd.testing.assert_frame_equal(resumed, full)
     # a finished study is not recomputed at all
     calls.clear()
     run_study(TINY, out=b, **kw)
     assert calls == [] and not list(b.glob("*.tmp"))
+    # stopped between the two files: a run without its curve is recomputed ...
+    c = tmp_path / "c"
+    c.mkdir()
+    full.to_csv(c / "study.csv", index=False, lineterminator="\n")
+    curves[~((curves["optimizer"] == "tso") & (curves["replicate"] == 1))].to_csv(
+        c / "study_convergence.csv", index=False, lineterminator="\n")
+    calls.clear()
+    run_study(TINY, out=c, **kw)
+    assert calls == [("tso", "ctc", 1)]
+    for name in ("study.csv", "study_convergence.csv"):
+        assert (c / name).read_bytes() == (tmp_path / "a" / name).read_bytes()
+    # ... and a deleted run row leaves no duplicated curve rows behind
+    full.drop(index=0).to_csv(c / "study.csv", index=False, lineterminator="\n")
+    calls.clear()
+    run_study(TINY, out=c, **kw)
+    assert calls == [("tso", "ctc", 0)]
+    for name in ("study.csv", "study_convergence.csv"):
+        assert (c / name).read_bytes() == (tmp_path / "a" / name).read_bytes()
+
+
+def test_two_workers_write_the_same_bytes_as_one(tmp_path):
+    kw = {"optimizers": ["tso", "random"], "controllers": ["ctc"], "seeds": 2}
+    run_study(TINY, out=tmp_path / "one", **kw)
+    run_study(TINY, out=tmp_path / "two", jobs=2, **kw)
+    for name in ("study.csv", "study_convergence.csv"):
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
 
 
 def test_a_mirrored_study_has_its_own_files_and_resumes(tmp_path):
@@ -293,6 +417,7 @@ def test_run_study_refuses_to_mix_protocols(tmp_path):
     ({"seeds": 0}, "seeds must be an integer >= 1"),
     ({"jobs": 0}, "jobs must be an integer >= 1"),
     ({"budget": -5}, "budget must be an integer >= 1"),
+    ({"budget": 100}, r"budget must be an integer in \[1, n_agents \* n_iter = 12\]; got 100"),
     ({"optimizers": ["tso", "de"]}, "n_agents must be an integer >= 5"),
 ])
 def test_run_study_rejects_bad_arguments(kwargs, match):
@@ -386,6 +511,16 @@ def test_rank_anova_hand_example_with_a_pure_controller_effect():
         rank_anova(runs.iloc[1:])
 
 
+def test_rank_anova_hand_example_with_a_pure_interaction():
+    runs = _synthetic({("tso", "ctc"): [1, 2], ("gwo", "ctc"): [5, 6], ("tso", "mpc"): [5, 6],
+                       ("gwo", "mpc"): [1, 2]})
+    a = rank_anova(runs).set_index("source")
+    # ranks 1.5 3.5 | 5.5 7.5 | 5.5 7.5 | 1.5 3.5: no main effect, cell deviations +-2, SS_total 40
+    assert a.loc["controller", "ss"] == 0.0 and a.loc["optimizer", "ss"] == 0.0
+    assert a.loc["interaction", "ss"] == 32.0 and a.loc["interaction", "df"] == 1 and a.loc["residual", "ss"] == 8.0
+    assert a.loc["interaction", "H"] == pytest.approx(32.0 / (40.0 / 7))
+
+
 def test_summary_pairwise_and_controller_effect_on_synthetic_runs():
     rng = np.random.default_rng(3)
     good, bad = rng.random(12), 5 + rng.random(12)
@@ -396,15 +531,23 @@ def test_summary_pairwise_and_controller_effect_on_synthetic_runs():
     assert s.loc[("mpc", "tso"), "success_rate"] == 0.75 and s.loc[("ctc", "tso"), "success_rate"] == 1.0
     assert s.loc[("ctc", "tso"), "median"] == pytest.approx(np.median(bad))
     assert s.loc[("mpc", "tso"), "median"] == pytest.approx(inf_quantile(mpc, 0.5))
-    assert s.loc[("ctc", "tso"), "median_params"] == "kp1 = 1, kd1 = 2, kp2 = 3, kd2 = 4"
+    assert s.loc[("ctc", "tso"), "parameters"] == "kp1, kd1, kp2, kd2"
+    assert s.loc[("ctc", "tso"), ["p1", "p2", "p3", "p4"]].tolist() == [1.0, 2.0, 3.0, 4.0]
+    # mean ranks within each controller: TSO-CTC holds the 12 best CTC runs, GWO-CTC the 12 worst
+    assert (s.loc[("ctc", "tso"), "mean_rank"], s.loc[("ctc", "gwo"), "mean_rank"]) == (6.5, 18.5)
+    assert s.loc[("mpc", "tso"), "mean_rank"] == s.loc[("mpc", "gwo"), "mean_rank"] == 12.5
     pw = pairwise(runs).set_index("controller")
     assert pw.loc["ctc", "a12"] == 1.0 and bool(pw.loc["ctc", "significant"])
     assert pw.loc["mpc", "a12"] == 0.5 and pw.loc["mpc", "p"] == 1.0 and not pw.loc["mpc", "significant"]
-    table, paired = controller_effect(runs)
+    table, counts = controller_effect(runs)
     t = table.set_index("optimizer")
     assert t.loc["tso", "a12_mpc_beats_ctc"] == pytest.approx(0.75)   # the 3 inf lose to every CTC run
     assert t.loc["gwo", "a12_mpc_beats_ctc"] == pytest.approx(0.75)
-    assert np.all(table["p_holm"] >= table["p"]) and paired["n"] == 2 and paired["median_shift"] < 0
+    assert np.all(table["p_holm"] >= table["p"]) and list(table["significant"]) == list(table["p_holm"] <= 0.05)
+    assert counts == {"n": 2, "mpc_better": int(table["significant"].sum()), "mpc_worse": 0,
+                      "undecided": 2 - int(table["significant"].sum())}
+    worse = _synthetic({("tso", "ctc"): good, ("tso", "mpc"): bad, ("gwo", "ctc"): good, ("gwo", "mpc"): good})
+    assert controller_effect(worse)[1] == {"n": 2, "mpc_better": 0, "mpc_worse": 1, "undecided": 1}
     vs = study.versus(runs).set_index("other")          # TSO-MPC against each CTC cell
     assert vs.loc["tso", "a12"] == pytest.approx(0.75) and np.all(vs["p_holm"] >= vs["p"])
     with pytest.raises(ValueError, match="runs hold no run of de with mpc"):
@@ -445,8 +588,9 @@ def test_book_study_is_complete_and_of_the_default_protocol():
         assert r["seed"] == run_seed(2022, r["optimizer"], r["controller"], int(r["replicate"]))
 
 
-# three cheap CTC rows and one MPC row, fixed in advance
-SAMPLE = [("random", "ctc", 7), ("gwo", "ctc", 19), ("sbo", "ctc", 29), ("random", "mpc", 11)]
+# fixed in advance: cheap CTC rows, a headline TSO-MPC row, a cut HHO-CTC run and CMA-ES, the best CTC cell
+SAMPLE = [("random", "ctc", 7), ("gwo", "ctc", 19), ("sbo", "ctc", 29), ("random", "mpc", 11), ("tso", "mpc", 0),
+          ("hho", "ctc", 4), ("cmaes", "ctc", 13)]
 
 
 @pytest.mark.parametrize("optimizer, controller, replicate", SAMPLE)
@@ -460,6 +604,21 @@ def test_book_study_rows_are_reproduced_from_their_seeds(optimizer, controller, 
     assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
     np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)],
                                   stored[["p1", "p2", "p3", "p4"]].to_numpy(float))
+
+
+@pytest.mark.parametrize("name", ["study", "study_mirrored", "study_log"])
+def test_book_study_rows_agree_with_their_curves(name):
+    """Over every stored row: nfev is the budget or the uncut count, the uncut result is no worse,
+    and the last point of the run's convergence curve is its FoD."""
+    runs = load_runs(BOOK_DATA / f"{name}.csv")
+    curves = pd.read_csv(BOOK_DATA / f"{name}_convergence.csv")
+    assert (runs["nfev"] == np.minimum(runs["budget"], runs["nfev_full"])).all()
+    assert (runs["fod_full"] <= runs["fod"]).all()
+    assert runs["success"].eq(np.isfinite(runs["fod"])).all()
+    last = curves.sort_values("n_evals").groupby(["optimizer", "controller", "replicate"]).tail(1)
+    merged = runs.merge(last, on=["optimizer", "controller", "replicate"], validate="one_to_one")
+    assert len(merged) == len(runs) and (merged["n_evals"] == merged["nfev"]).all()
+    assert (merged["best_fod"] == merged["fod"]).all()
 
 
 def test_book_mirrored_study_is_complete_with_its_own_seeds_and_provenance():
@@ -487,3 +646,32 @@ def test_book_mirrored_rows_are_reproduced_from_their_seeds(optimizer, replicate
     assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
     np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)], x)
     assert ctc_objective(Protocol())(x[None])[0] == stored["fod"]
+
+
+def test_book_log_study_is_complete_with_its_own_seeds_and_provenance():
+    log = load_runs(BOOK_DATA / "study_log.csv")
+    assert list(log.columns) == [*study.RUN_COLUMNS, "orientation"] and set(log["orientation"]) == {"log"}
+    assert log.groupby(["optimizer", "controller"]).size().eq(30).all() and log["controller"].nunique() == 2
+    assert set(log["config_id"]) == {config_id(Protocol())} and set(log["budget"]) == {1500}
+    assert all(s == run_seed(2022, o, c, r, "log") for o, c, r, s in
+               log[["optimizer", "controller", "replicate", "seed"]].itertuples(index=False))
+    ok = log[log["success"]]
+    for c in STUDY_CONTROLLERS:
+        lb, ub = Protocol().bounds(c)
+        x = ok.loc[ok["controller"] == c, ["p1", "p2", "p3", "p4"]].to_numpy(float)
+        assert np.all((x >= np.maximum(lb, study.R_MIN)) & (x <= ub))
+    record = study.read_provenance(BOOK_DATA, "log")
+    assert record["orientation"] == "log" and record["files"] == ["study_log.csv", "study_log_convergence.csv"]
+
+
+@pytest.mark.parametrize("optimizer, controller, replicate", [("de", "mpc", 3), ("cmaes", "ctc", 8)])
+def test_book_log_rows_are_reproduced_from_their_seeds(optimizer, controller, replicate):
+    """Two log rows, re-run from their seeds; the stored design's plain FoD is the row's."""
+    log = load_runs(BOOK_DATA / "study_log.csv")
+    stored = log.set_index(["optimizer", "controller", "replicate"]).loc[(optimizer, controller, replicate)]
+    row, _ = run_one(optimizer, controller, replicate, Protocol(), orientation="log")
+    x = stored[["p1", "p2", "p3", "p4"]].to_numpy(float)
+    assert row["seed"] == stored["seed"] and row["fod"] == stored["fod"] and row["fod_full"] == stored["fod_full"]
+    np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)], x)
+    f = mpc_objective(Protocol()) if controller == "mpc" else ctc_objective(Protocol())
+    assert f(x[None])[0] == stored["fod"]

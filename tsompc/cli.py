@@ -25,6 +25,14 @@ proposes ``y``, the design ``lb + ub - y`` is simulated; see :mod:`tsompc.study`
 ``DIR/study_mirrored_provenance.json``, next to the plain files and as resumable::
 
     python -m tsompc study --out book/data --seeds 30 --jobs 2 --orientation mirrored
+
+``--orientation log`` searches log10 of every parameter (R1, R2 from ``tsompc.study.R_MIN`` = 1e-6,
+the paper's bound 0 having no logarithm) into ``DIR/study_log*.csv`` and ``DIR/study_log_provenance.json``.
+
+``--budget`` must not exceed the schedule ``n_agents x n_iter``.  The provenance record is
+written after every invocation, also an interrupted one (Ctrl-C), and states what the files
+hold: its ``optimizers``, ``controllers`` and ``seeds`` are those of the stored runs, not of
+the last command line, which is kept in the session's ``command``.
 """
 
 from __future__ import annotations
@@ -141,14 +149,15 @@ def _parser() -> argparse.ArgumentParser:
                     metavar="NAME", help=f"subset of {' '.join(STUDY_OPTIMIZERS)} (default all)")
     st.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
                     metavar="NAME", help="subset of ctc mpc (default both)")
-    st.add_argument("--budget", type=int, default=None, help="objective evaluations per run "
-                                                             "(default n_agents x n_iter = 1500)")
+    st.add_argument("--budget", type=int, default=None, help="objective evaluations per run, at most "
+                                                             "n_agents x n_iter (default n_agents x n_iter = 1500)")
     st.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
     st.add_argument("--n-iter", type=int, default=None, help="iterations of each optimizer's schedule (default 50)")
     st.add_argument("--seed", type=int, default=None, help="root seed (default 2022)")
     st.add_argument("--orientation", choices=ORIENTATIONS, default="plain",
-                    help="the search box as the optimizers see it: plain (default) or mirrored (the design "
-                         "lb + ub - y is simulated for the optimizer's y; files study_mirrored*.csv/json)")
+                    help="the search box as the optimizers see it: plain (default), mirrored (the design "
+                         "lb + ub - y is simulated for the optimizer's y; files study_mirrored*.csv/json) or log "
+                         "(the optimizer searches log10 of every parameter; files study_log*.csv/json)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -185,7 +194,8 @@ def main(argv=None) -> int:
 
 def _study(args, argv) -> int:
     from .experiments import Protocol
-    from .study import provenance_record, read_provenance, run_study, study_files
+    from .study import (STUDY_CONTROLLERS, STUDY_OPTIMIZERS, load_runs, provenance_record, read_provenance,
+                        run_study, study_files)
 
     changes = {k: v for k, v in (("n_agents", args.n_agents), ("n_iter", args.n_iter), ("root_seed", args.seed))
                if v is not None}
@@ -197,12 +207,17 @@ def _study(args, argv) -> int:
             raise ValueError(f"--jobs must be an integer >= 1; got {args.jobs}")
         if args.budget is not None and args.budget < 1:
             raise ValueError(f"--budget must be an integer >= 1; got {args.budget}")
+        schedule = protocol.n_agents * protocol.n_iter
+        if args.budget is not None and args.budget > schedule:
+            raise ValueError(f"--budget must be at most n_agents x n_iter = {schedule}; got {args.budget}")
         previous = read_provenance(args.out, args.orientation)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     checkout = git_commit()
+    names = study_files(args.orientation)
     t0 = time.perf_counter()
+    interrupted = None
     try:
         runs, _ = run_study(protocol, optimizers=args.optimizers, controllers=args.controllers, seeds=args.seeds,
                             budget=args.budget, jobs=args.jobs, out=args.out, progress=not args.no_progress,
@@ -210,13 +225,24 @@ def _study(args, argv) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BaseException as exc:                 # Ctrl-C, a killed worker: record what the files hold
+        interrupted = exc
+        path = Path(args.out) / names["runs"]
+        if not path.exists():
+            raise
+        runs = load_runs(path)
     elapsed = time.perf_counter() - t0
     budget = int(runs["budget"].iloc[0]) if len(runs) else protocol.n_agents * protocol.n_iter
     command = ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)]
-    record = provenance_record(protocol, budget=budget, seeds=args.seeds, optimizers=args.optimizers,
-                               controllers=args.controllers, argv=command, jobs=args.jobs, elapsed=elapsed,
-                               git=checkout, previous=previous, n_runs=len(runs), orientation=args.orientation)
-    names = study_files(args.orientation)
+    held = (set(runs["optimizer"]), set(runs["controller"]))
+    record = provenance_record(protocol, budget=budget, seeds=int(runs["replicate"].max()) + 1 if len(runs) else 0,
+                               optimizers=[o for o in STUDY_OPTIMIZERS if o in held[0]],
+                               controllers=[c for c in STUDY_CONTROLLERS if c in held[1]], argv=command,
+                               jobs=args.jobs, elapsed=elapsed, git=checkout, previous=previous, n_runs=len(runs),
+                               orientation=args.orientation, completed=interrupted is None)
     (Path(args.out) / names["provenance"]).write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    if interrupted is not None:
+        print(f"interrupted: {len(runs)} runs in {args.out / names['runs']}, provenance written", file=sys.stderr)
+        raise interrupted
     print(f"{len(runs)} runs in {args.out / names['runs']} ({elapsed:.1f} s)", file=sys.stderr)
     return 0

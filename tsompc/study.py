@@ -6,6 +6,7 @@
     summary(runs); pairwise(runs); controller_effect(runs); rank_anova(runs)
     mirrored, _ = run_study(protocol, orientation="mirrored", jobs=2, out="results/study")
     orientation_effect(runs, mirrored)                           # plain against mirrored box
+    log, _ = run_study(protocol, orientation="log", jobs=2, out="results/study")   # log10 search space
 
 The paper changes the controller and the optimizer together (TSO-MPC against X-CTC).
 Here each of the :data:`STUDY_OPTIMIZERS` tunes each of the :data:`STUDY_CONTROLLERS`
@@ -48,6 +49,15 @@ independent of the plain runs', and are stored in their own files (``study_mirro
 ``study_mirrored_convergence.csv``, ``study_mirrored_provenance.json``, :func:`study_files`) with
 the column ``orientation``; the plain files, rows and seeds are exactly what they were before the
 factor existed.  :func:`orientation_effect` compares the two per optimizer and controller.
+
+**Log scale.**  ``orientation="log"``: the optimizer searches ``y = log10 x`` in
+:func:`search_box` (``[log10 max(lb, R_MIN), log10 ub]``, :data:`R_MIN` = 1e-6 standing in for the
+MPC's lower bound R = 0, which has no logarithm) and ``x = 10**y`` is simulated and reported; the
+spawn key's fourth entry is 2, the files are ``study_log*`` (:func:`study_files`), and
+:func:`orientation_effect` compares it with the plain study as it does the mirrored one.
+
+**Resuming.**  A study stopped between writing its two files is made consistent before it
+resumes: curve rows without their run are dropped and runs without curve rows recomputed.
 """
 
 from __future__ import annotations
@@ -71,6 +81,7 @@ __all__ = [
     "run_one", "run_study", "load_runs", "holm", "a12", "inf_quantile", "summary", "pairwise",
     "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
     "read_provenance", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
+    "R_MIN", "search_box",
 ]
 
 #: The optimizers of the study: the paper's five and the three baselines, in this order (seeds depend on it).
@@ -83,8 +94,15 @@ RUN_COLUMNS = ("optimizer", "controller", "replicate", "seed", "budget", "fod", 
 #: Columns of a convergence row (one line of ``study_convergence.csv``).
 CURVE_COLUMNS = ("optimizer", "controller", "replicate", "n_evals", "best_fod")
 _KEY = ["optimizer", "controller", "replicate"]
-#: Orientations of the search box seen by the optimizer (see the module docstring).
-ORIENTATIONS = ("plain", "mirrored")
+#: Search spaces seen by the optimizer (see the module docstring): the paper's box, the box mirrored,
+#: and the box on a log10 scale.
+ORIENTATIONS = ("plain", "mirrored", "log")
+#: Lower end of a log-scaled parameter whose box starts at 0 (the MPC's R1, R2: the paper's bound
+#: R = 0 has no logarithm).  1e-6 is far below the R at which the corner design's FoD stops changing
+#: (R = 1e-3 gives 0.06, R = 0 gives 0.07).
+R_MIN = 1e-6
+#: Last entry of the spawn key of a non-plain run (:func:`run_seed`).
+_ORIENTATION_KEY = {"mirrored": 1, "log": 2}
 
 
 def _choice(name: str, value, allowed) -> str:
@@ -104,7 +122,14 @@ def _protocol(protocol):
 
 
 def _budget(protocol, budget) -> int:
-    return protocol.n_agents * protocol.n_iter if budget is None else positive_int("budget", budget)
+    """The budget, at most the schedule ``n_agents * n_iter`` (a larger one would be a budget no run gets)."""
+    schedule = protocol.n_agents * protocol.n_iter
+    if budget is None:
+        return schedule
+    budget = positive_int("budget", budget)
+    if budget > schedule:
+        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {schedule}]; got {budget}")
+    return budget
 
 
 def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int, orientation: str = "plain") -> int:
@@ -112,50 +137,79 @@ def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int, or
 
     ``i`` and ``j`` are the positions of ``optimizer`` in :data:`STUDY_OPTIMIZERS` and of
     ``controller`` in :data:`STUDY_CONTROLLERS`; the seed is the first uint32 of the sequence.
-    A ``"mirrored"`` run's key has a fourth entry, 1: ``(i, j, replicate, 1)``, so that its seed
-    is independent of the plain run's (whose key, and seed, are those of the study without the
-    orientation factor).
+    A ``"mirrored"`` run's key has a fourth entry, 1: ``(i, j, replicate, 1)``, a ``"log"`` run's
+    the fourth entry 2, so that their seeds are independent of the plain run's (whose key, and
+    seed, are those of the study without the orientation factor) and of each other.
     """
     root = positive_int("root_seed", root_seed, minimum=0)
     i = STUDY_OPTIMIZERS.index(_choice("optimizer", optimizer, STUDY_OPTIMIZERS))
     j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
     r = positive_int("replicate", replicate, minimum=0)
-    key = (i, j, r) if _choice("orientation", orientation, ORIENTATIONS) == "plain" else (i, j, r, 1)
+    o = _choice("orientation", orientation, ORIENTATIONS)
+    key = (i, j, r) if o == "plain" else (i, j, r, _ORIENTATION_KEY[o])
     return int(np.random.SeedSequence(root, spawn_key=key).generate_state(1, np.uint32)[0])
+
+
+def _box(lb, ub, n=None) -> tuple[np.ndarray, np.ndarray]:
+    lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
+    if lb.shape != ub.shape or lb.ndim != 1 or (n is not None and n != lb.shape) or not np.all(lb < ub):
+        raise ValueError(f"lb and ub must be 1-D arrays of the length of y's rows with lb < ub; got "
+                         f"{lb.tolist()}, {ub.tolist()}" + ("" if n is None else f" for rows of length {n}"))
+    return lb, ub
+
+
+def search_box(lb, ub, orientation: str = "log") -> tuple[np.ndarray, np.ndarray]:
+    """The box ``(lb_y, ub_y)`` in which the optimizer searches, for the physical box ``[lb, ub]``.
+
+    ``"plain"`` and ``"mirrored"``: ``[lb, ub]`` itself.  ``"log"``: ``[log10 max(lb, R_MIN),
+    log10 ub]`` in every coordinate (``ub`` must exceed :data:`R_MIN`), so a lower bound 0 becomes
+    ``log10 R_MIN = -6``: for the MPC ``[-1, 1.699]`` for Q1, Q2 and ``[-6, 1.699]`` for R1, R2, for
+    the CTC ``[-1, 1.699]`` for every gain.
+    """
+    _choice("orientation", orientation, ORIENTATIONS)
+    lb, ub = _box(lb, ub)
+    if orientation != "log":
+        return lb, ub
+    if not np.all(ub > R_MIN):
+        raise ValueError(f"ub must exceed R_MIN = {R_MIN} in every coordinate for a log search space; "
+                         f"got {ub.tolist()}")
+    return np.log10(np.maximum(lb, R_MIN)), np.log10(ub)
 
 
 def to_physical(y, lb, ub, orientation: str = "mirrored") -> np.ndarray:
     """The design ``x`` simulated for the optimizer's point ``y`` (rows of shape (..., d)).
 
-    ``"plain"``: ``x = y``.  ``"mirrored"``: ``x = (lb + ub) - y``, clipped to ``[lb, ub]`` (the
-    subtraction can leave the box by a rounding error).  The map is its own inverse up to rounding:
-    ``y = lb`` gives ``ub`` exactly, ``y = ub`` gives ``lb`` up to one rounding of ``lb + ub``
-    (exactly where ``lb = 0``).
+    ``lb, ub`` is the physical box.  ``"plain"``: ``x = y``.  ``"mirrored"``: ``x = (lb + ub) - y``,
+    clipped to ``[lb, ub]`` (the subtraction can leave the box by a rounding error).  The map is its
+    own inverse up to rounding: ``y = lb`` gives ``ub`` exactly, ``y = ub`` gives ``lb`` up to one
+    rounding of ``lb + ub`` (exactly where ``lb = 0``).  ``"log"``: ``x = 10**y`` clipped to
+    ``[max(lb, R_MIN), ub]``, for ``y`` in :func:`search_box` (the clip only removes rounding
+    errors; ``10**log10(50)`` is one ulp below 50 and stays so).
     """
     _choice("orientation", orientation, ORIENTATIONS)
     y = np.asarray(y, dtype=float)
     if orientation == "plain":
         return y
-    lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
-    if lb.shape != ub.shape or lb.ndim != 1 or y.shape[-1:] != lb.shape or not np.all(lb < ub):
-        raise ValueError(f"lb and ub must be 1-D arrays of the length of y's rows with lb < ub; got "
-                         f"{lb.tolist()}, {ub.tolist()} for y of shape {y.shape}")
+    lb, ub = _box(lb, ub, y.shape[-1:])
+    if orientation == "log":
+        return np.clip(10.0 ** y, np.maximum(lb, R_MIN), ub)
     return np.clip((lb + ub) - y, lb, ub)
 
 
 def oriented_objective(f, lb, ub, orientation: str = "mirrored"):
     """The objective the optimizer sees: ``y -> f(to_physical(y, lb, ub, orientation))``.
 
-    ``f`` maps a population (m, d) to m values; for ``"plain"`` it is returned unchanged.
+    ``f`` maps a population (m, d) to m values; ``lb, ub`` is the physical box (the optimizer's
+    own is :func:`search_box`); for ``"plain"`` ``f`` is returned unchanged.
     """
     if _choice("orientation", orientation, ORIENTATIONS) == "plain":
         return f
-    lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
+    lb, ub = _box(lb, ub)
 
-    def mirrored(Y):
-        return f(to_physical(Y, lb, ub, "mirrored"))
+    def oriented(Y):
+        return f(to_physical(Y, lb, ub, orientation))
 
-    return mirrored
+    return oriented
 
 
 def study_files(orientation: str = "plain") -> dict:
@@ -163,7 +217,8 @@ def study_files(orientation: str = "plain") -> dict:
 
     ``study.csv``, ``study_convergence.csv``, ``study_provenance.json`` for ``"plain"``;
     ``study_mirrored.csv``, ``study_mirrored_convergence.csv``, ``study_mirrored_provenance.json``
-    for ``"mirrored"``.
+    for ``"mirrored"``; ``study_log.csv``, ``study_log_convergence.csv``, ``study_log_provenance.json``
+    for ``"log"``.
     """
     stem = "study" if _choice("orientation", orientation, ORIENTATIONS) == "plain" else f"study_{orientation}"
     return {"runs": f"{stem}.csv", "curves": f"{stem}_convergence.csv", "provenance": f"{stem}_provenance.json"}
@@ -203,13 +258,15 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
     protocol : Protocol, optional
         The §4.1 protocol (default ``Protocol()``): agents, iterations, search box, every reading.
     budget : int, optional
-        Objective evaluations charged to the run (default ``n_agents * n_iter``).
+        Objective evaluations charged to the run, in ``[1, n_agents * n_iter]`` (default
+        ``n_agents * n_iter``); ValueError also if the optimizer's schedule spent fewer.
     curve_step : int, optional
         Spacing in evaluations of the convergence curve (default ``n_agents``).
-    orientation : {"plain", "mirrored"}, optional
+    orientation : {"plain", "mirrored", "log"}, optional
         The box as the optimizer sees it (default ``"plain"``); ``"mirrored"``: it proposes ``y``
-        and the design ``x = lb + ub - y`` is simulated (:func:`oriented_objective`).  The run's
-        seed is :func:`run_seed` of this orientation.
+        and the design ``x = lb + ub - y`` is simulated; ``"log"``: it proposes ``y`` in
+        :func:`search_box` and ``x = 10**y`` is simulated (:func:`to_physical`).  The run's seed is
+        :func:`run_seed` of this orientation.
 
     Returns
     -------
@@ -235,7 +292,8 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
     seed = run_seed(protocol.root_seed, optimizer, controller, replicate, orientation)
     f = mpc_objective(protocol) if controller == "mpc" else ctc_objective(protocol)
     lb, ub = protocol.bounds(controller)
-    opt = make_optimizer(optimizer, lb, ub, n_agents=protocol.n_agents, n_iter=protocol.n_iter, seed=seed)
+    ylb, yub = search_box(lb, ub, orientation)
+    opt = make_optimizer(optimizer, ylb, yub, n_agents=protocol.n_agents, n_iter=protocol.n_iter, seed=seed)
     xs, vs = [], []
 
     def recorded(Y):
@@ -247,6 +305,9 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
 
     res = opt.optimize(recorded)
     X, v = np.concatenate(xs), np.concatenate(vs)
+    if v.size < budget:
+        raise ValueError(f"budget must be at most the {v.size} evaluations {optimizer} spent in its schedule; "
+                         f"got {budget}")
     i, best = capped_best(v, budget)
     params = X[i] if i >= 0 else np.full(4, np.nan)
     row = {"optimizer": optimizer, "controller": controller, "replicate": int(replicate), "seed": seed,
@@ -289,6 +350,22 @@ def _append(df: pd.DataFrame, new: pd.DataFrame) -> pd.DataFrame:
     return new.reset_index(drop=True) if df.empty else pd.concat([df, new], ignore_index=True)
 
 
+def _in_step(runs: pd.DataFrame, curves: pd.DataFrame, step: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The runs and curve rows of an interrupted study, made consistent before resuming.
+
+    The two files are written one after the other, so a study stopped in between leaves a run
+    without its curve, and a run row deleted by hand leaves its curve behind.  Curve rows whose
+    run is missing are dropped, and so are runs without curve rows (they are then recomputed).
+    A run whose budget is below the curve ``step`` has no curve rows by design and is kept.
+    """
+    def keys(df):
+        return pd.MultiIndex.from_frame(df[_KEY].astype({"replicate": int}))
+
+    has_curve = keys(runs).isin(keys(curves)) | (runs["nfev"].to_numpy() < step)
+    has_run = keys(curves).isin(keys(runs))
+    return runs[has_curve].reset_index(drop=True), curves[has_run].reset_index(drop=True)
+
+
 def load_runs(path) -> pd.DataFrame:
     """Read a ``study.csv`` or ``study_mirrored.csv`` (one row per run, :data:`RUN_COLUMNS`)."""
     df = pd.read_csv(path)
@@ -320,12 +397,14 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
         and not recomputed (they must come from the same protocol and budget); both files are
         rewritten atomically after every finished run, sorted, so an interrupted study
         resumes where it stopped and a finished one is byte-identical however it was run.
+        On resuming, curve rows without their run are dropped and runs without curve rows are
+        recomputed (a study stopped between writing the two files).
     progress : bool, optional
         A tqdm bar of finished runs on stderr.
-    orientation : {"plain", "mirrored"}, optional
-        The box as the optimizers see it (:func:`run_one`); a ``"mirrored"`` study is written to
-        ``study_mirrored.csv`` and ``study_mirrored_convergence.csv`` (:func:`study_files`), with
-        the column ``orientation``, and can share ``out`` with the plain one.
+    orientation : {"plain", "mirrored", "log"}, optional
+        The box as the optimizers see it (:func:`run_one`); a ``"mirrored"`` (``"log"``) study is
+        written to ``study_mirrored.csv`` and ``study_mirrored_convergence.csv`` (``study_log*``,
+        :func:`study_files`), with the column ``orientation``, and can share ``out`` with the plain one.
 
     Returns
     -------
@@ -369,6 +448,7 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
                                  f"its columns or orientations differ")
             if (out / names["curves"]).exists():
                 curves = pd.read_csv(out / names["curves"])
+            runs, curves = _in_step(runs, curves, protocol.n_agents)
     done = set(zip(runs["optimizer"], runs["controller"], runs["replicate"].astype(int)))
     # MPC runs cost several times a CTC run: start them first, to balance the workers
     tasks = [(o, c, r) for c in sorted(ctrls, key=lambda c: c != "mpc") for o in opts for r in range(seeds)
@@ -478,13 +558,29 @@ def _ordered(values, order):
     return [x for x in order if x in set(values)]
 
 
+def _within_ranks(runs: pd.DataFrame) -> np.ndarray:
+    """Ranks of the FoD (1 = best, inf the worst, ties averaged) among the runs of the same controller."""
+    ranks = np.empty(len(runs))
+    for c in set(runs["controller"]):
+        sel = (runs["controller"] == c).to_numpy()
+        ranks[sel] = stats.rankdata(_ranked(runs.loc[sel, "fod"].to_numpy(float)))
+    return ranks
+
+
 def summary(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per controller and optimizer: n, success rate, median, quartiles and IQR of the FoD,
-    mean rank in the pooled sample (1 = best), and the median parameters of the successful runs."""
+    """Per controller and optimizer: the FoD's distribution and the design of the median run.
+
+    Columns: controller, optimizer, n, success_rate, median, q1, q3, iqr, best (inf the worst
+    value, :func:`inf_quantile`), ``mean_rank`` (mean rank of the cell's runs among all runs of
+    the same controller, 1 = best), ``parameters`` (the names of p1..p4) and ``p1..p4``, the
+    tuned parameters of the cell's median run (the run at position ``(n - 1) // 2`` in the order
+    of the FoD, first of equals; NaN if that run has no settling design).  The parameters of
+    one run are a design; per-parameter medians over runs that end in different regions are not.
+    """
     from .experiments import CTC_PARAMETERS, MPC_PARAMETERS
 
     _check_runs(runs)
-    ranks = stats.rankdata(_ranked(runs["fod"].to_numpy(float)))
+    ranks = _within_ranks(runs)
     rows = []
     for c in _ordered(runs["controller"], STUDY_CONTROLLERS):
         for o in _ordered(runs["optimizer"], STUDY_OPTIMIZERS):
@@ -494,13 +590,13 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
             g = runs[sel]
             v = g["fod"].to_numpy(float)
             q1, med, q3 = (inf_quantile(v, q) for q in (0.25, 0.5, 0.75))
-            ok = g[np.isfinite(v)]
+            mid = g.iloc[np.argsort(_ranked(v), kind="stable")[(v.size - 1) // 2]]
             names = MPC_PARAMETERS if c == "mpc" else CTC_PARAMETERS
-            params = {n: (float(ok[f"p{k + 1}"].median()) if len(ok) else np.nan) for k, n in enumerate(names)}
+            params = {f"p{k}": (float(mid[f"p{k}"]) if np.isfinite(mid["fod"]) else np.nan) for k in range(1, 5)}
             rows.append({"controller": c, "optimizer": o, "n": int(sel.sum()), "success_rate": float(np.isfinite(v).mean()),
                          "median": med, "q1": q1, "q3": q3, "iqr": q3 - q1 if np.isfinite(q3) else np.inf,
                          "best": float(np.min(v)), "mean_rank": float(ranks[sel].mean()),
-                         "median_params": ", ".join(f"{n} = {params[n]:.4g}" for n in names)})
+                         "parameters": ", ".join(names), **params})
     return pd.DataFrame(rows)
 
 
@@ -567,14 +663,16 @@ def controller_effect(runs: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
     -------
     table : DataFrame
         Per optimizer: median FoD and success rate of CTC and MPC, a12 (P(an MPC run beats a CTC
-        run)), the Mann-Whitney p and its Holm adjustment over the optimizers, and
-        ``rank_shift``, the MPC runs' mean rank minus the CTC runs' in the pooled sample.
-    paired : dict
-        Wilcoxon signed-rank test of the ``rank_shift`` values, the optimizers as pairs
-        (``n``, ``statistic``, ``p``, ``median_shift``).
+        run)), the Mann-Whitney p and ``p_holm``, its Holm adjustment over the optimizers, and
+        ``significant`` (``p_holm <= 0.05``).
+    counts : dict
+        ``n`` optimizers compared, and how many of them make the MPC significantly better
+        (``mpc_better``: a12 > 0.5 and ``p_holm <= 0.05``), significantly worse (``mpc_worse``)
+        or neither (``undecided``).  (No test pools the optimizers: the per-optimizer effects
+        with Holm's correction are the answer; a test on mean ranks pooled over all cells would
+        depend on every other cell.)
     """
     _check_runs(runs)
-    ranks = stats.rankdata(_ranked(runs["fod"].to_numpy(float)))
     rows = []
     for o in _ordered(runs["optimizer"], STUDY_OPTIMIZERS):
         sel = {c: ((runs["optimizer"] == o) & (runs["controller"] == c)).to_numpy() for c in STUDY_CONTROLLERS}
@@ -583,24 +681,23 @@ def controller_effect(runs: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
         x, y = (runs.loc[sel[c], "fod"].to_numpy(float) for c in ("mpc", "ctc"))
         rows.append({"optimizer": o, "median_ctc": inf_quantile(y, 0.5), "median_mpc": inf_quantile(x, 0.5),
                      "success_ctc": float(np.isfinite(y).mean()), "success_mpc": float(np.isfinite(x).mean()),
-                     "a12_mpc_beats_ctc": a12(x, y), "p": _mwu(x, y),
-                     "rank_shift": float(ranks[sel["mpc"]].mean() - ranks[sel["ctc"]].mean())})
+                     "a12_mpc_beats_ctc": a12(x, y), "p": _mwu(x, y)})
     table = pd.DataFrame(rows)
     if table.empty:
         raise ValueError("runs must hold both controllers for at least one optimizer")
     table["p_holm"] = holm(table["p"].to_numpy())
-    shift = table["rank_shift"].to_numpy()
-    if shift.size >= 2 and np.any(shift != 0):
-        w = stats.wilcoxon(shift, alternative="two-sided")
-        paired = {"n": int(shift.size), "statistic": float(w.statistic), "p": float(w.pvalue)}
-    else:
-        paired = {"n": int(shift.size), "statistic": np.nan, "p": np.nan}
-    paired["median_shift"] = float(np.median(shift))
-    return table, paired
+    table["significant"] = table["p_holm"] <= 0.05
+    better = table["significant"] & (table["a12_mpc_beats_ctc"] > 0.5)
+    worse = table["significant"] & (table["a12_mpc_beats_ctc"] < 0.5)
+    counts = {"n": int(len(table)), "mpc_better": int(better.sum()), "mpc_worse": int(worse.sum()),
+              "undecided": int(len(table) - better.sum() - worse.sum())}
+    return table, counts
 
 
 def orientation_effect(plain: pd.DataFrame, mirrored: pd.DataFrame) -> pd.DataFrame:
     """Plain against mirrored box, per controller and optimizer (both studies must hold the cell).
+
+    Any other study (a ``"log"`` one) can be passed as ``mirrored``; the columns keep their names.
 
     Columns: controller, optimizer, n_plain, n_mirrored, median_plain, median_mirrored,
     success_plain, success_mirrored, ``a12_plain_beats_mirrored`` (P(a plain run has a lower FoD
@@ -668,7 +765,7 @@ def rank_anova(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def best_optimizers(runs: pd.DataFrame, pairs: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Per controller the best optimizer (lowest mean pooled rank) and which others it beats.
+    """Per controller the best optimizer (lowest mean rank among that controller's runs) and which others it beats.
 
     Columns: controller, best, median, success_rate, beats (optimizers it is significantly
     better than after Holm), ties (those it is not).
@@ -709,11 +806,13 @@ def curve_bands(curves: pd.DataFrame, lower: float = 0.25, upper: float = 0.75) 
 
 def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controllers, argv, jobs: int,
                       elapsed: float, git: dict, previous: dict | None = None, n_runs: int = 0,
-                      orientation: str = "plain") -> dict:
+                      orientation: str = "plain", completed: bool = True) -> dict:
     """The ``study_provenance.json`` record: versions, git, protocol, budget, seed rule, sessions.
 
-    ``previous`` is the record found in the output directory; its ``sessions`` (one per
-    invocation: command, git, jobs, elapsed, runs done) are kept and this one appended.
+    ``seeds``, ``optimizers`` and ``controllers`` should describe the stored runs (the command
+    line derives them from the file).  ``previous`` is the record found in the output directory;
+    its ``sessions`` (one per invocation: command, git, jobs, elapsed, runs done, ``completed``
+    False for an interrupted one) are kept and this one appended.
     A ``"mirrored"`` study's record (``study_mirrored_provenance.json``) also states the
     orientation and its rule; the plain record is unchanged.
     """
@@ -723,15 +822,19 @@ def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controll
     from .experiments import config_id
 
     session = {"command": list(argv), "git": git, "jobs": int(jobs), "elapsed_s": round(float(elapsed), 3),
-               "runs_total_after": int(n_runs), "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+               "runs_total_after": int(n_runs), "completed": bool(completed),
+               "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     sessions = list(previous.get("sessions", [])) if previous else []
     names = study_files(orientation)
+    rules = {"mirrored": "the optimizer proposes y in [lb, ub]; the design simulated and reported (p1..p4) "
+                         "is x = clip(lb + ub - y, lb, ub)",
+             "log": f"the optimizer proposes y in [log10 max(lb, R_MIN), log10 ub] with R_MIN = {R_MIN}; the design "
+                    "simulated and reported (p1..p4) is x = clip(10**y, max(lb, R_MIN), ub)"}
     extra = {} if orientation == "plain" else {
         "orientation": orientation,
-        "orientation_rule": "the optimizer proposes y in [lb, ub]; the design simulated and reported (p1..p4) "
-                            "is x = clip(lb + ub - y, lb, ub)",
+        "orientation_rule": rules[orientation],
         "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in STUDY_CONTROLLERS, "
-                     "replicate, 1)).generate_state(1, uint32)[0]"}
+                     f"replicate, {_ORIENTATION_KEY[orientation]})).generate_state(1, uint32)[0]"}
     record = {
         "tsompc_version": __version__,
         "config_id": config_id(protocol),
