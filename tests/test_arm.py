@@ -69,7 +69,9 @@ def test_Ddot_minus_2C_is_skew_symmetric(arm, q1, q2, qd1, qd2):
     N = Ddot - 2 * arm.coriolis([q1, q2], [qd1, qd2])
     scale = arm.m2 * arm.l1 * arm.l2 * (1 + abs(qd1) + abs(qd2))
     np.testing.assert_allclose(N + N.T, 0.0, atol=1e-13 * scale)
-    assert abs(N[0, 1]) > 0 or np.sin(q2) * (2 * qd1 + qd2) == 0   # N itself is not zero
+    # N itself is not zero: its off-diagonal term is m2 l1 l2 sin(q2) (2 qd1 + qd2)
+    np.testing.assert_allclose(N[0, 1], arm.m2 * arm.l1 * arm.l2 * np.sin(q2) * (2 * qd1 + qd2), rtol=1e-12,
+                               atol=1e-13 * scale)
 
 
 def test_forward_dynamics_solves_eq1():
