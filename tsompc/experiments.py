@@ -405,17 +405,20 @@ def demerit(resp: Response, protocol: Protocol, metrics: StepMetrics | None = No
     return terms.sum(axis=-1) if protocol.fod_links == "sum" else terms.mean(axis=-1)
 
 
-def closed_loop(controller, plant: Plant, reference: Trajectory, duration: float, x0=None) -> Response:
+def closed_loop(controller, plant: Plant, reference: Trajectory, duration: float, x0=None, noise=None,
+                disturbance=None) -> Response:
     """Simulate a closed loop: an MPC through its compiled loop, anything else through Python.
 
     :meth:`tsompc.condensed.CondensedMPC.simulate` gives the result of
     :func:`tsompc.closed_loop.simulate` for both integrators of :class:`~tsompc.plant.Plant`
     (``tests/test_experiments.py`` checks it on the Euler plant, which it did not always
-    honour); every other controller goes through :func:`tsompc.closed_loop.simulate`.
+    honour) and hands runs with measurement ``noise`` or a ``disturbance``
+    (:mod:`tsompc.disturbances`) to the reference loop itself; every other controller goes
+    through :func:`tsompc.closed_loop.simulate`.
     """
-    if isinstance(controller, CondensedMPC) and plant.integrator in ("dopri", "euler"):
-        return controller.simulate(plant, reference, duration=duration, x0=x0)
-    return simulate(controller, plant, reference, duration=duration, x0=x0)
+    if isinstance(controller, CondensedMPC):
+        return controller.simulate(plant, reference, duration=duration, x0=x0, noise=noise, disturbance=disturbance)
+    return simulate(controller, plant, reference, duration=duration, x0=x0, noise=noise, disturbance=disturbance)
 
 
 # ------------------------------------------------------------------------------------------

@@ -26,10 +26,10 @@ the 2 % band at the end, or never rose) or ``"diverged"`` (stopped by the closed
 :mod:`tsompc.closed_loop`).  Times that do not exist are ``inf``, as is every metric of a
 diverged loop and the FoD of an unsettled one.
 
-The MPC runs through its compiled loop (:meth:`tsompc.condensed.CondensedMPC.simulate`)
-when there is neither noise nor disturbance, otherwise through the reference loop
-:func:`tsompc.closed_loop.simulate`, which the compiled one equals bit for bit
-(:func:`closed_loop`).
+Every loop runs through :func:`tsompc.experiments.closed_loop` (re-exported here as
+:func:`closed_loop`): the MPC through its compiled loop when there is neither noise nor
+disturbance, otherwise through the reference loop :func:`tsompc.closed_loop.simulate`,
+which the compiled one equals bit for bit.
 """
 
 from __future__ import annotations
@@ -40,10 +40,8 @@ import pandas as pd
 from ._validation import finite_array, nonnegative_scalar, positive_int, positive_scalar
 from .arm import TwoLinkArm
 from .closed_loop import Response
-from .closed_loop import simulate as _simulate
-from .condensed import CondensedMPC
 from .disturbances import DifferencedNoise, MeasurementNoise, StepTorque
-from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, demerit, measure
+from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, demerit, measure
 from .trajectories import fourier, step
 
 __all__ = [
@@ -158,18 +156,6 @@ def design_controller(designs: pd.DataFrame, name: str, protocol: Protocol, n_lo
         raise ValueError(f"the {name} row of designs holds a non-finite parameter")
     X = np.repeat(x, n_loops, axis=0)
     return protocol.mpc(X) if kind == "mpc" else protocol.ctc(X)
-
-
-def closed_loop(controller, plant, reference, duration: float, noise=None, disturbance=None) -> Response:
-    """Simulate one closed loop: the compiled MPC loop when it can, else :func:`tsompc.closed_loop.simulate`.
-
-    The compiled loop of :class:`~tsompc.condensed.CondensedMPC` has neither noise nor
-    disturbances; with either, the MPC goes through the reference loop (same result
-    without them, ``tests/test_condensed.py``).
-    """
-    if isinstance(controller, CondensedMPC) and noise is None and disturbance is None:
-        return controller.simulate(plant, reference, duration=duration)
-    return _simulate(controller, plant, reference, duration=duration, noise=noise, disturbance=disturbance)
 
 
 def _step_columns(resp: Response, protocol: Protocol) -> dict:
