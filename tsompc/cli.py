@@ -79,6 +79,7 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
 
     from . import __version__
     from .experiments import CONTROLLERS, config_id, trial_seed
+    from .reproducibility import platform_record
 
     return {
         "tsompc_version": __version__,
@@ -95,7 +96,7 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
         "backend": backend,
         "elapsed_s": None if elapsed is None else round(float(elapsed), 3),
         "python": platform.python_version(),
-        "platform": platform.platform(),
+        "platform": platform_record(),
         "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
                      "pandas": pd.__version__},
         "files": sorted(f"{k}.csv" for k in tables),

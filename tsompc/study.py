@@ -821,7 +821,10 @@ def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controll
 
     from .experiments import config_id
 
+    from .reproducibility import platform_record
+
     session = {"command": list(argv), "git": git, "jobs": int(jobs), "elapsed_s": round(float(elapsed), 3),
+               "platform": platform_record(),
                "runs_total_after": int(n_runs), "completed": bool(completed),
                "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     sessions = list(previous.get("sessions", [])) if previous else []

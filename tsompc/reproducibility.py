@@ -1,0 +1,357 @@
+"""The book's reproducibility contract: what agrees with the committed results, how closely, where.
+
+CPUs differ in their SIMD and BLAS kernels (NumPy and OpenBLAS choose them at run time), so the
+same code gives bit-identical floats only on the same *platform*. Every result of the book falls
+in one of three classes, and every check of a recomputed result against a committed one follows
+the rule of its class:
+
+1. **Bit-identical on the recorded platform.** Everything: a rerun on a platform whose
+   :func:`platform_key` equals the one recorded with the result reproduces it exactly, and the
+   checks then compare exactly (:func:`same_platform`).
+2. **Well-conditioned** (simulations, metrics, tables, replays of stored designs): on any
+   platform, within ``|a - b| <= ATOL + RTOL |b|`` with :data:`RTOL` = 1e-9 and
+   :data:`ATOL` = 1e-12 (in the column's own unit; the absolute part covers values that are
+   zero up to round-off). Checked by :func:`assert_close` and :func:`assert_frame_close`, never
+   as text.
+3. **Chaotic** (optimizer runs: a last-bit change early in a run can send it elsewhere): exact on
+   the recorded platform; elsewhere a rerun must lie *within the committed distribution* of its
+   cell (:func:`consistent_with`: inside Tukey's far-out fences of the committed values, or
+   equal to an outcome the committed runs show, such as a run that never settles), and every
+   claim a chapter draws from those runs must still hold with the recomputed rows put in place
+   of the committed ones (:func:`with_rows`). :func:`check_rerun` applies the rule.
+
+A check is never skipped because the platform differs: its rule changes. :func:`platform_record`
+is what every committed result stores as its platform (machine, CPU, NumPy's active SIMD features,
+the BLAS libraries and their cores, thread counts and the environment variables that steer them).
+``python -m tsompc.reproducibility`` prints it; ``python -m tsompc.reproducibility
+--foreign-features`` prints the ``NPY_DISABLE_CPU_FEATURES`` value with which CI emulates a
+foreign platform on its own machine (:func:`foreign_features`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform as _platform
+import sys
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["RTOL", "ATOL", "FENCE", "CLASSES", "platform_record", "platform_key", "same_platform",
+           "assert_close", "assert_frame_close", "consistent_with", "check_rerun", "with_rows",
+           "foreign_features", "round_off", "recorded_platform", "RECONSTRUCTED"]
+
+#: Relative tolerance for well-conditioned results across platforms.
+RTOL = 1e-9
+#: Absolute tolerance (in the column's unit) for well-conditioned values that are zero up to round-off.
+ATOL = 1e-12
+#: Tukey's far-out fence factor: a chaotic rerun lies within [Q1 - FENCE IQR, Q3 + FENCE IQR].
+FENCE = 3.0
+
+#: The three classes of the contract, as stated on the "Reproduce this book" page.
+CLASSES = {
+    "bit-identical": "every result, on the platform recorded with it (same platform_key)",
+    "well-conditioned": f"simulations, metrics, tables, replays: within |a - b| <= {ATOL:g} + {RTOL:g} |b| "
+                        "on every platform",
+    "chaotic": "optimizer runs: exact on the recorded platform; elsewhere within Tukey's far-out fences "
+               f"({FENCE:g} IQR) of the committed runs of the same cell, and the chapter's claims hold with "
+               "the recomputed rows in place",
+}
+
+#: Environment variables that change which kernels run or how many threads they use.
+_ENV = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE",
+        "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_CPU_NAME", "NUMBA_NUM_THREADS")
+
+#: The platform entry of results made before platforms were recorded: what is known of the machine.
+RECONSTRUCTED = {
+    "reconstructed": True,
+    "machine": "x86_64",
+    "cpu": "Intel(R) Xeon(R) Processor",
+    "cpus": 2,
+    "note": "made before tsompc recorded platforms; machine, CPU model and core count from "
+            "book/data/execution_times.csv of the same sessions (2026-12-12); its SIMD and BLAS kernels "
+            "were not recorded, so no platform matches it and reruns are checked by the contract's "
+            "cross-platform rule",
+}
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith(("model name", "Model")):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    if sys.platform == "darwin":
+        import subprocess
+        try:
+            return subprocess.run(["sysctl", "-n", "machdep.cpu.brand_string"], capture_output=True, text=True,
+                                  timeout=5).stdout.strip() or _platform.processor()
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return _platform.processor() or _platform.machine()
+
+
+def _simd() -> dict:
+    from numpy._core._multiarray_umath import __cpu_baseline__, __cpu_dispatch__, __cpu_features__
+    return {"baseline": list(__cpu_baseline__),
+            "active": [f for f in __cpu_dispatch__ if __cpu_features__.get(f)],
+            "not_active": [f for f in __cpu_dispatch__ if not __cpu_features__.get(f)]}
+
+
+def _blas() -> list[dict]:
+    import scipy.linalg  # noqa: F401  (loads SciPy's own BLAS, so that it is listed too)
+    from threadpoolctl import threadpool_info
+    keep = ("user_api", "internal_api", "prefix", "version", "architecture", "threading_layer", "num_threads")
+    return sorted(({k: d.get(k) for k in keep} for d in threadpool_info()),
+                  key=lambda d: (str(d["user_api"]), str(d["prefix"])))
+
+
+def _numba_cpu() -> str | None:
+    try:
+        import llvmlite.binding as llvm
+        return os.environ.get("NUMBA_CPU_NAME") or llvm.get_host_cpu_name()
+    except Exception:  # noqa: BLE001 - numba is optional for the record
+        return None
+
+
+def platform_record() -> dict:
+    """This process's platform: what decides the last bits of its floats.
+
+    ``machine``, ``system``, ``cpu`` (model name), ``cpus``, ``python``, ``numpy``, ``simd``
+    (NumPy's ``baseline`` and its ``active`` and ``not_active`` dispatch targets, after any
+    ``NPY_DISABLE_CPU_FEATURES``), ``blas`` (every BLAS/OpenMP library threadpoolctl finds, with
+    its version, the core its kernels were chosen for and its thread count), ``numba_cpu`` (the
+    CPU LLVM compiles numba's kernels for) and ``env`` (the variables of :data:`_ENV` that are set).
+    """
+    return {
+        "machine": _platform.machine(),
+        "system": _platform.system(),
+        "platform": _platform.platform(),
+        "cpu": _cpu_model(),
+        "cpus": os.cpu_count(),
+        "python": _platform.python_version(),
+        "numpy": np.__version__,
+        "simd": _simd(),
+        "blas": _blas(),
+        "numba_cpu": _numba_cpu(),
+        "env": {k: os.environ[k] for k in _ENV if k in os.environ},
+    }
+
+
+def platform_key(record: Mapping) -> tuple:
+    """The part of a :func:`platform_record` that decides bits: two records with the same key
+    give bit-identical results. Thread counts are left out (the package's kernels are serial)."""
+    blas = tuple((b.get("internal_api"), b.get("version"), b.get("architecture")) for b in record.get("blas", ()))
+    env = record.get("env", {})
+    return (record.get("machine"), record.get("numpy"), tuple(record.get("simd", {}).get("active", ())), blas,
+            record.get("numba_cpu"), env.get("OPENBLAS_CORETYPE"))
+
+
+def same_platform(recorded: Mapping | None, current: Mapping | None = None) -> bool:
+    """Whether results recorded on ``recorded`` are bit-identical here (``current``: this process).
+
+    A missing or reconstructed record matches no platform.
+    """
+    if not recorded or recorded.get("reconstructed") or "simd" not in recorded:
+        return False
+    return platform_key(recorded) == platform_key(platform_record() if current is None else current)
+
+
+def recorded_platform(provenance: Mapping | None) -> dict | None:
+    """The platform a provenance record vouches for: its ``platform`` entry, or that of its
+    sessions when every session ran on one platform; None when sessions ran on different
+    platforms (their rows cannot be told apart) or nothing was recorded."""
+    if not provenance:
+        return None
+    sessions = [s["platform"] for s in provenance.get("sessions", ()) if isinstance(s, Mapping) and s.get("platform")]
+    if sessions and any(platform_key(p) != platform_key(sessions[0]) for p in sessions[1:]):
+        return None
+    top = provenance.get("platform")
+    if isinstance(top, Mapping) and sessions and not top.get("reconstructed") and \
+            platform_key(top) != platform_key(sessions[0]):
+        return None
+    if isinstance(top, Mapping) and (not sessions or not top.get("reconstructed")):
+        return dict(top)
+    return dict(sessions[0]) if sessions else None
+
+
+# --------------------------------------------------------------------------------------------
+# well-conditioned results
+# --------------------------------------------------------------------------------------------
+
+def assert_close(actual, expected, *, rtol: float = RTOL, atol: float = ATOL, what: str = "value") -> None:
+    """Raise AssertionError unless ``actual`` agrees with ``expected`` within the contract.
+
+    Infinities and NaNs must sit at the same places (a diverged loop stays diverged).
+    """
+    np.testing.assert_allclose(np.asarray(actual, float), np.asarray(expected, float), rtol=rtol, atol=atol,
+                               equal_nan=True, err_msg=f"{what} differs beyond the contract "
+                                                      f"(rtol {rtol:g}, atol {atol:g})")
+
+
+def assert_frame_close(actual: pd.DataFrame, expected: pd.DataFrame, *, rtol: float = RTOL, atol: float = ATOL,
+                       **kwargs) -> None:
+    """:func:`pandas.testing.assert_frame_equal` with the contract's tolerances.
+
+    Columns, index and non-float values must be equal; floats agree within ``atol + rtol |b|``.
+    Extra keyword arguments go to pandas (e.g. ``check_dtype=False`` for a frame read from CSV).
+    """
+    pd.testing.assert_frame_equal(actual, expected, check_exact=False, rtol=rtol, atol=atol, **kwargs)
+
+
+def round_off(x: float, scale: float = 1.0, eps: float = 1e-12, digits: int = 3) -> str:
+    """Format ``x`` so that round-off cannot change the text: values below ``eps * scale`` in
+    magnitude read ``"0 (round-off)"``, others have ``digits`` significant digits."""
+    x = float(x)
+    if not math.isfinite(x):
+        return str(x)
+    if abs(x) <= eps * abs(scale):
+        return "0 (round-off)"
+    return f"{x:.{digits}g}"
+
+
+# --------------------------------------------------------------------------------------------
+# chaotic results
+# --------------------------------------------------------------------------------------------
+
+def _quartiles(values: np.ndarray) -> tuple[float, float]:
+    """Q1 and Q3 with +inf as the largest value (numpy's linear interpolation on the sorted sample)."""
+    v = np.sort(values)
+    out = []
+    for q in (0.25, 0.75):
+        pos = q * (v.size - 1)
+        lo, hi = int(np.floor(pos)), int(np.ceil(pos))
+        if hi == lo or v[lo] == v[hi]:
+            out.append(float(v[lo]))
+        elif np.isinf(v[hi]):
+            out.append(math.inf)
+        else:
+            out.append(float(v[lo] + (pos - lo) * (v[hi] - v[lo])))
+    return out[0], out[1]
+
+
+def consistent_with(value, committed: Iterable, fence: float = FENCE) -> bool:
+    """Whether a rerun's ``value`` lies within the committed distribution of its cell.
+
+    ``committed`` are the committed runs of the same cell (NaN counts as +inf, a run that never
+    found a finite value). The value is consistent if it equals an outcome the committed runs
+    show (so an inf where the cell has an inf), or lies within Tukey's far-out fences
+    ``[Q1 - fence IQR, Q3 + fence IQR]`` of the committed values (inf included).
+    """
+    v = np.asarray(list(committed), float)
+    if v.ndim != 1 or v.size < 4:
+        raise ValueError(f"committed must hold at least 4 runs of one cell; got {v.size}")
+    if not (isinstance(fence, (int, float)) and fence >= 0):
+        raise ValueError(f"fence must be a number >= 0; got {fence!r}")
+    v = np.where(np.isnan(v), np.inf, v)
+    x = float(value)
+    x = math.inf if math.isnan(x) else x
+    if np.any(v == x):
+        return True
+    q1, q3 = _quartiles(v)
+    if math.isinf(x):
+        return math.isinf(q3)
+    if math.isinf(q1):                      # most runs failed: any finite outcome is as likely
+        return True
+    if math.isinf(q3):                      # the upper fence is inf; the lower from the finite runs
+        f1, f3 = _quartiles(v[np.isfinite(v)])
+        return x >= q1 - fence * (f3 - f1)
+    iqr = q3 - q1
+    return q1 - fence * iqr <= x <= q3 + fence * iqr
+
+
+def check_rerun(value, stored, committed: Iterable, recorded: Mapping | None, *, what: str = "rerun",
+                current: Mapping | None = None) -> str:
+    """Check a chaotic rerun against its committed result by the contract; return the rule applied.
+
+    On the recorded platform the rerun must equal ``stored`` exactly (``"exact"``); elsewhere it
+    must be :func:`consistent_with` the ``committed`` runs of its cell (``"distribution"``).
+    Raises AssertionError, naming ``what``, otherwise.
+    """
+    if same_platform(recorded, current):
+        a, b = np.asarray(value, float), np.asarray(stored, float)
+        if not np.array_equal(a, b, equal_nan=True):
+            raise AssertionError(f"{what}: {value!r} differs from the stored {stored!r} on the platform that "
+                                 "recorded it (the contract requires bit-identity there)")
+        return "exact"
+    committed = list(committed)
+    if not consistent_with(value, committed):
+        v = np.asarray(committed, float)
+        raise AssertionError(f"{what}: {value!r} lies outside the committed distribution of its cell "
+                             f"(n = {v.size}, min {np.nanmin(v):.6g}, max {np.nanmax(v):.6g}; "
+                             f"fences {FENCE:g} IQR)")
+    return "distribution"
+
+
+def with_rows(committed: pd.DataFrame, rows, keys: Iterable[str]) -> pd.DataFrame:
+    """``committed`` with the rows of the same ``keys`` replaced by the recomputed ``rows``.
+
+    The frame a chapter re-derives its claims from, to show they hold on the recomputed sample.
+    """
+    keys = list(keys)
+    new = pd.DataFrame(list(rows) if not isinstance(rows, pd.DataFrame) else rows)
+    missing = [k for k in keys if k not in new.columns or k not in committed.columns]
+    if missing:
+        raise ValueError(f"keys {missing} must be columns of both frames")
+    idx = committed.set_index(keys).index
+    found = new.set_index(keys).index
+    if not found.isin(idx).all():
+        raise ValueError(f"rows {list(found[~found.isin(idx)])} are not in the committed frame")
+    out = committed.set_index(keys).copy()
+    cols = [c for c in new.columns if c in out.columns and c not in keys]
+    for key, row in new.set_index(keys)[cols].iterrows():
+        out.loc[key, cols] = row.to_numpy()
+    return out.reset_index()[committed.columns]
+
+
+# --------------------------------------------------------------------------------------------
+# the emulated foreign platform
+# --------------------------------------------------------------------------------------------
+
+#: NumPy's x86 dispatch levels, lowest first; the highest one active is switched off.
+_X86_LEVELS = (("X86_V3",), ("X86_V4", "AVX512_ICL", "AVX512_SPR"))
+
+
+def foreign_features(record: Mapping | None = None) -> str:
+    """The ``NPY_DISABLE_CPU_FEATURES`` value that switches off this machine's highest SIMD level.
+
+    On AVX-512 machines ``"X86_V4 AVX512_ICL AVX512_SPR"`` (the active ones of them), on AVX2
+    machines ``"X86_V3"``; on other architectures every active non-baseline dispatch target.
+    Empty when only the baseline is active (nothing can be switched off).
+    """
+    simd = (platform_record() if record is None else record)["simd"]
+    active = list(simd["active"])
+    if any(f.startswith("X86_") or f.startswith("AVX") for f in active + list(simd["baseline"])):
+        for level in reversed(_X86_LEVELS):
+            if level[0] in active:
+                return " ".join(f for f in level if f in active)
+        return ""
+    return " ".join(active)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m tsompc.reproducibility",
+        description="Print this machine's platform record (JSON), or the NPY_DISABLE_CPU_FEATURES value "
+                    "that emulates a foreign platform here.")
+    parser.add_argument("--foreign-features", action="store_true",
+                        help="print the SIMD features to switch off to emulate a foreign platform")
+    parser.add_argument("--key", action="store_true", help="print only the platform key")
+    args = parser.parse_args(argv)
+    if args.foreign_features:
+        print(foreign_features())
+    elif args.key:
+        print(json.dumps(platform_key(platform_record())))
+    else:
+        print(json.dumps(platform_record(), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
