@@ -169,16 +169,14 @@ def recorded_platform(provenance: Mapping | None) -> dict | None:
     platforms (their rows cannot be told apart) or nothing was recorded."""
     if not provenance:
         return None
-    sessions = [s["platform"] for s in provenance.get("sessions", ()) if isinstance(s, Mapping) and s.get("platform")]
-    if sessions and any(platform_key(p) != platform_key(sessions[0]) for p in sessions[1:]):
-        return None
     top = provenance.get("platform")
-    if isinstance(top, Mapping) and sessions and not top.get("reconstructed") and \
-            platform_key(top) != platform_key(sessions[0]):
+    if isinstance(top, Mapping) and top.get("reconstructed"):
+        return dict(top)                    # rows of unrecorded sessions: matches no platform
+    sessions = [s["platform"] for s in provenance.get("sessions", ()) if isinstance(s, Mapping) and s.get("platform")]
+    every = ([top] if isinstance(top, Mapping) else []) + sessions
+    if not every or any(platform_key(p) != platform_key(every[0]) for p in every[1:]):
         return None
-    if isinstance(top, Mapping) and (not sessions or not top.get("reconstructed")):
-        return dict(top)
-    return dict(sessions[0]) if sessions else None
+    return dict(every[0])
 
 
 # --------------------------------------------------------------------------------------------
