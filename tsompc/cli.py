@@ -33,12 +33,22 @@ the paper's bound 0 having no logarithm) into ``DIR/study_log*.csv`` and ``DIR/s
 written after every invocation, also an interrupted one (Ctrl-C), and states what the files
 hold: its ``optimizers``, ``controllers`` and ``seeds`` are those of the stored runs, not of
 the last command line, which is kept in the session's ``command``.
+
+``validate`` runs the benchmark validation of the optimizers that the chapter "Transient search
+optimization" reads (:func:`tsompc.optim.validation.run_validation`: the 8 optimizers x 5 functions
+from ``--seeds`` seeds, CMA-ES from 3; the shifted-minimum runs; the authors' sequential loops of
+HHO and MO) and writes ``DIR/optim_validation.csv`` (one row per run),
+``DIR/optim_validation_history.csv`` (best-so-far values of the unshifted runs every 5th iteration)
+and ``DIR/optim_validation_provenance.json``, each atomically::
+
+    python -m tsompc validate --out book/data --jobs 2
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -160,6 +170,27 @@ def _parser() -> argparse.ArgumentParser:
                          "lb + ub - y is simulated for the optimizer's y; files study_mirrored*.csv/json) or log "
                          "(the optimizer searches log10 of every parameter; files study_log*.csv/json)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 03_tso",
+                        description="Run the benchmark validation of the optimizers (every optimizer x five "
+                                    "benchmark functions, the shifted-minimum runs, the authors' sequential loops) "
+                                    "and write optim_validation.csv, optim_validation_history.csv and "
+                                    "optim_validation_provenance.json to DIR.")
+    va.add_argument("--out", type=Path, required=True, help="output directory")
+    va.add_argument("--jobs", type=int, default=1, help="parallel loky workers (default 1); the results do not "
+                                                        "depend on it")
+    va.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per optimizer and function (default 10)")
+    va.add_argument("--cmaes-seeds", type=int, default=3, help="CMA-ES, the slowest, runs seeds "
+                                                               "0..min(N, --seeds)-1 (default 3)")
+    va.add_argument("--shifted-seeds", type=int, default=5, help="seeds of the shifted-minimum runs, "
+                                                                 "0..min(N, --seeds)-1 (default 5)")
+    va.add_argument("--shift-seed", type=int, default=2022, help="seed of the shift of the minima (default 2022)")
+    va.add_argument("--dim", type=int, default=30, help="dimension d (default 30)")
+    va.add_argument("--n-agents", type=int, default=30, help="agents (default 30)")
+    va.add_argument("--n-iter", type=int, default=500, help="iterations (default 500)")
+    va.add_argument("--history-every", type=int, default=5, help="store the best value so far at iteration 1 "
+                                                                 "and every N-th (default 5)")
+    va.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -168,6 +199,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "study":
         return _study(args, argv)
+    if args.command == "validate":
+        return _validate(args, argv)
     from .experiments import Protocol, reproduce
 
     changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
@@ -246,4 +279,105 @@ def _study(args, argv) -> int:
         print(f"interrupted: {len(runs)} runs in {args.out / names['runs']}, provenance written", file=sys.stderr)
         raise interrupted
     print(f"{len(runs)} runs in {args.out / names['runs']} ({elapsed:.1f} s)", file=sys.stderr)
+    return 0
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write ``path`` through ``write(temporary_path)`` and ``os.replace`` (never a half-written file)."""
+    import tempfile
+
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)            # mkstemp makes 0600; give the file the usual mode
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _validate(args, argv) -> int:
+    """``python -m tsompc validate``: run :func:`tsompc.optim.validation.run_validation`, write its files."""
+    import cma
+    import joblib
+    import numpy as np
+    import pandas as pd
+    import scipy
+
+    from . import __version__
+    from .optim import OPTIMIZERS
+    from .optim.validation import (EXPERIMENTS, VALIDATION_FILES, history_iterations, run_validation,
+                                   validation_plan)
+    from .reproducibility import platform_record
+
+    options = {"--seeds": (args.seeds, 1), "--cmaes-seeds": (args.cmaes_seeds, 1),
+               "--shifted-seeds": (args.shifted_seeds, 1), "--shift-seed": (args.shift_seed, 0),
+               "--jobs": (args.jobs, 1), "--dim": (args.dim, 2),
+               "--n-agents": (args.n_agents, max(c.min_agents for c in OPTIMIZERS.values())),
+               "--n-iter": (args.n_iter, 1), "--history-every": (args.history_every, 1)}
+    try:
+        for name, (value, minimum) in options.items():
+            if value < minimum:
+                why = {"--dim": " (CMA-ES needs d >= 2)", "--n-agents": " (DE needs 5 agents)"}.get(name, "")
+                raise ValueError(f"{name} must be an integer >= {minimum}{why}; got {value}")
+        if args.out.exists() and not args.out.is_dir():
+            raise ValueError(f"--out must be a directory; {args.out} is a file")
+        plan = validation_plan(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    checkout = git_commit()                      # before the results are written
+    t0 = time.perf_counter()
+    runs, history = run_validation(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed, d=args.dim,
+                                   n_agents=args.n_agents, n_iter=args.n_iter, n_jobs=args.jobs,
+                                   history_every=args.history_every, progress=not args.no_progress)
+    elapsed = time.perf_counter() - t0
+    seeds_of = {experiment: {name: sorted(int(s) for s in plan.loc[(plan["experiment"] == experiment)
+                                                                   & (plan["optimizer"] == name), "seed"].unique())
+                             for name in opts}
+                for experiment, (_, opts, _) in EXPERIMENTS.items()}
+    record = {
+        "what": "benchmark validation of tsompc.optim read by the chapter 03_tso (tsompc.optim.validation."
+                "run_validation)",
+        "tsompc_version": __version__,
+        "git": checkout,
+        "command": ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)],
+        "jobs": args.jobs,
+        "elapsed_s": round(elapsed, 3),
+        "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "python": platform.python_version(),
+        "platform": platform_record(),
+        "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "pandas": pd.__version__,
+                     "cma": cma.__version__, "joblib": joblib.__version__},
+        "protocol": {"d": args.dim, "n_agents": args.n_agents, "n_iter": args.n_iter},
+        "experiments": {name: {"description": text, "optimizers": list(opts), "functions": list(fns),
+                               "seeds": seeds_of[name], "runs": int((runs["experiment"] == name).sum())}
+                        for name, (text, opts, fns) in EXPERIMENTS.items()},
+        "shift_seed": args.shift_seed,
+        "seed_rule": "each run's optimizer draws from numpy.random.default_rng(seed) (make_optimizer(name, lb, ub, "
+                     "n_agents, n_iter, seed=seed)); origin: seeds 0..seeds-1, CMA-ES 0..min(cmaes_seeds, seeds)-1; "
+                     "shifted: seeds 0..min(shifted_seeds, seeds)-1 with every minimum moved by "
+                     "BENCHMARKS[function].random_shift(d, shift_seed) = default_rng(shift_seed).uniform(-bound/2, "
+                     "bound/2, d); sequential: seeds 0..seeds-1 with sequential=True",
+        "seeds": {"seeds": args.seeds, "cmaes_seeds": args.cmaes_seeds, "shifted_seeds": args.shifted_seeds},
+        "history": {"experiments": ["origin"], "every": args.history_every,
+                    "iterations": "1, every `every`-th and the last (1-based); f_best is the best value after "
+                                  "that iteration, n_evals the evaluations made by then",
+                    "points_per_run": int(history_iterations(args.n_iter, args.history_every).size)},
+        "files": [VALIDATION_FILES["runs"], VALIDATION_FILES["history"]],
+        "n_runs": len(runs),
+        "float_format": "CSV floats are written with Python's repr (read them with "
+                        "pandas.read_csv(..., float_precision='round_trip') to get the same bits)",
+    }
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / VALIDATION_FILES["runs"], lambda p: runs.to_csv(p, index=False, lineterminator="\n"))
+    _atomic_write(out / VALIDATION_FILES["history"], lambda p: history.to_csv(p, index=False, lineterminator="\n"))
+    _atomic_write(out / VALIDATION_FILES["provenance"],
+                  lambda p: p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n"))
+    print(f"{len(runs)} runs in {out / VALIDATION_FILES['runs']} ({elapsed:.1f} s)", file=sys.stderr)
     return 0

@@ -4,6 +4,11 @@
     summary_table(runs)                              # mean +- std per optimizer and function
     check_levels(runs)                               # each result against its reference level
 
+The chapter ``03_tso`` does not run them: ``python -m tsompc validate --out book/data`` runs
+:func:`run_validation` (the chapter's three experiments, :data:`EXPERIMENTS`) and writes
+:data:`VALIDATION_FILES`; the chapter reads them back with :func:`load_validation` and
+:meth:`Runs.from_frame`, and recomputes a sample of rows from their seeds with :func:`rerun`.
+
 The protocol is the one of the GWO and HHO papers (30 agents, 500 iterations, d = 30,
 their domains of F1, F5, F9, F10, F11), so their published means are direct
 references. Where no published value under this protocol is available, the level
@@ -14,15 +19,18 @@ lower bars a correct implementation clears, fixed before the runs were made.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
+from .._validation import positive_int
 from . import OPTIMIZERS, make_optimizer
 from .testfunctions import BENCHMARKS
 
-__all__ = ["Runs", "run_benchmarks", "summary_table", "check_levels", "convergence_bands", "PUBLISHED",
+__all__ = ["Runs", "run_benchmarks", "run_validation", "validation_plan", "rerun", "load_validation",
+           "history_iterations", "EXPERIMENTS", "VALIDATION_FILES", "RUN_COLUMNS", "HISTORY_COLUMNS", "summary_table", "check_levels", "convergence_bands", "PUBLISHED",
            "DERIVED", "LEVEL_NOTES", "random_search_best", "published_bound", "FLOORS", "LABELS", "KNOWN_MISSES"]
 
 #: Display names of the registry entries.
@@ -146,11 +154,15 @@ class Runs:
     finals : pandas.DataFrame
         One row per run: ``optimizer, function, seed, f, n_evals, nit``.
     history : dict
-        ``(optimizer, function) -> ndarray (n_seeds, n_iter)`` best-so-far values.
+        ``(optimizer, function) -> ndarray (n_seeds, n_points)`` best-so-far values, rows in the
+        order of the cell's rows in ``finals``.
     history_nfev : dict
-        ``(optimizer, function) -> ndarray (n_seeds, n_iter)`` evaluations made by then.
+        ``(optimizer, function) -> ndarray (n_seeds, n_points)`` evaluations made by then.
     d, n_agents, n_iter : int
         The protocol.
+    iterations : ndarray or None
+        The (1-based) iterations the history columns belong to; None: every iteration
+        ``1 .. n_iter`` (as :func:`run_benchmarks` returns them).
     """
 
     finals: pd.DataFrame
@@ -159,6 +171,93 @@ class Runs:
     d: int = 30
     n_agents: int = 30
     n_iter: int = 500
+    iterations: np.ndarray | None = None
+
+    def to_frame(self) -> pd.DataFrame:
+        """The runs as a tidy frame: ``finals`` plus the protocol columns ``d, n_agents, n_iter``."""
+        out = self.finals[list(FINAL_COLUMNS)].copy()
+        out["d"], out["n_agents"], out["n_iter"] = self.d, self.n_agents, self.n_iter
+        return out.reset_index(drop=True)
+
+    def history_frame(self, every: int = 1) -> pd.DataFrame:
+        """The best-so-far histories as a tidy frame, one row per run and sampled iteration.
+
+        Columns ``optimizer, function, seed, iteration`` (1-based), ``n_evals`` (evaluations made by
+        the end of that iteration) and ``f_best``. ``every`` keeps iteration 1, every ``every``-th
+        and the last (:func:`history_iterations`) of the iterations held.
+        """
+        every = positive_int("every", every)
+        parts = []
+        for (name, fn), h in self.history.items():
+            its = np.arange(1, h.shape[1] + 1) if self.iterations is None else np.asarray(self.iterations)
+            keep = np.isin(its, history_iterations(int(its[-1]), every)) if its.size else np.zeros(0, bool)
+            seeds = self.finals.loc[(self.finals["optimizer"] == name) & (self.finals["function"] == fn), "seed"]
+            nfev = self.history_nfev[(name, fn)]
+            for k, seed in enumerate(seeds.to_numpy()):
+                parts.append(pd.DataFrame({"optimizer": name, "function": fn, "seed": int(seed),
+                                           "iteration": its[keep], "n_evals": nfev[k, keep],
+                                           "f_best": h[k, keep]}))
+        if not parts:
+            return pd.DataFrame(columns=[c for c in HISTORY_COLUMNS if c != "experiment"])
+        return pd.concat(parts, ignore_index=True)
+
+    @classmethod
+    def from_frame(cls, finals: pd.DataFrame, history: pd.DataFrame | None = None) -> "Runs":
+        """The :class:`Runs` of a tidy frame (:meth:`to_frame`, or rows of ``optim_validation.csv``).
+
+        ``finals`` needs the columns ``optimizer, function, seed, f, n_evals, nit``; ``d, n_agents,
+        n_iter`` are taken from it when present (each must have one value) and default to the
+        protocol. It must hold one experiment (a column ``experiment``, if any, with one value) and
+        each (optimizer, function, seed) once. ``history`` (:meth:`history_frame`, or rows of
+        ``optim_validation_history.csv``) gives the histories, which must cover every run of
+        ``finals`` at the same iterations.
+        """
+        missing = [c for c in FINAL_COLUMNS if c not in finals.columns]
+        if missing:
+            raise ValueError(f"finals lacks the columns {missing}")
+        for col in ("experiment", "shift_seed", "sequential"):
+            if col in finals.columns and finals[col].astype(str).nunique() > 1:
+                raise ValueError(f"finals holds runs of several {col} values "
+                                 f"({sorted(finals[col].astype(str).unique())}); select one first")
+        if finals.duplicated(["optimizer", "function", "seed"]).any():
+            raise ValueError("finals holds an (optimizer, function, seed) more than once")
+        protocol = {}
+        for col, default in (("d", 30), ("n_agents", 30), ("n_iter", 500)):
+            values = finals[col].unique() if col in finals.columns else [default]
+            if len(values) > 1:
+                raise ValueError(f"finals mixes several {col} values: {sorted(values)}")
+            protocol[col] = int(values[0]) if len(values) else default
+        out = finals[list(FINAL_COLUMNS)].reset_index(drop=True).astype(
+            {"seed": int, "f": float, "n_evals": int, "nit": int})
+        runs = cls(out, **protocol)
+        if history is None:
+            return runs
+        h = history
+        if "experiment" in h.columns and "experiment" in finals.columns and len(finals):
+            h = h[h["experiment"] == finals["experiment"].iloc[0]]
+        grid = None
+        for (name, fn), cell in out.groupby(["optimizer", "function"], sort=False):
+            g = h[(h["optimizer"] == name) & (h["function"] == fn)]
+            values, nfev = [], []
+            for seed in cell["seed"]:
+                r = g[g["seed"] == seed].sort_values("iteration")
+                its = r["iteration"].to_numpy(int)
+                if grid is None:
+                    grid = its
+                if its.size == 0 or not np.array_equal(its, grid):
+                    raise ValueError(f"history of {name} on {fn}, seed {seed}: missing, or at other iterations "
+                                     "than the other runs")
+                values.append(r["f_best"].to_numpy(float))
+                nfev.append(r["n_evals"].to_numpy(int))
+            runs.history[(name, fn)] = np.array(values)
+            runs.history_nfev[(name, fn)] = np.array(nfev)
+        if grid is not None and not np.array_equal(grid, np.arange(1, runs.n_iter + 1)):
+            runs.iterations = grid
+        return runs
+
+
+#: The columns of :attr:`Runs.finals`.
+FINAL_COLUMNS = ("optimizer", "function", "seed", "f", "n_evals", "nit")
 
 
 #: Rough relative cost of one run, to schedule parallel jobs (the results do not depend on it).
@@ -289,3 +388,152 @@ def check_levels(runs: Runs) -> pd.DataFrame:
         rows.append(dict(optimizer=name, function=fn, kind=kind, reference=ref, lower=lower, upper=upper,
                          ours=float(ours), seeds=n, passed=bool(lower <= ours <= upper)))
     return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------------------------------
+# The chapter's validation runs, as ``python -m tsompc validate`` makes them
+
+#: Files written by ``python -m tsompc validate --out DIR``.
+VALIDATION_FILES = {"runs": "optim_validation.csv", "history": "optim_validation_history.csv",
+                    "provenance": "optim_validation_provenance.json"}
+
+#: The chapter's experiments: name -> (description, optimizers, functions). Seeds: see :func:`validation_plan`.
+EXPERIMENTS = {
+    "origin": ("every optimizer on every function, on the standard domains (minima at the origin, except "
+               "Rosenbrock's at (1, ..., 1))", tuple(OPTIMIZERS), tuple(BENCHMARKS)),
+    "shifted": ("every optimizer but CMA-ES on the sphere and Rastrigin with the minimum moved to "
+                "BENCHMARKS[function].random_shift(d, shift_seed)",
+                tuple(o for o in OPTIMIZERS if o != "cmaes"), ("sphere", "rastrigin")),
+    "sequential": ("HHO and MO on the sphere with the authors' agent-by-agent loops (sequential=True)",
+                   ("hho", "mo"), ("sphere",)),
+}
+
+#: Columns of ``optim_validation.csv``: one row per run.
+RUN_COLUMNS = ("experiment", "optimizer", "function", "seed", "shift_seed", "sequential", "d", "n_agents",
+               "n_iter", "f", "n_evals", "nit")
+#: Columns of ``optim_validation_history.csv``: one row per run of the origin experiment and sampled iteration.
+HISTORY_COLUMNS = ("experiment", "optimizer", "function", "seed", "iteration", "n_evals", "f_best")
+#: Rough relative cost of a sequential run against the batched one.
+_SEQUENTIAL_COST = 10.0
+
+
+def history_iterations(n_iter: int, every: int) -> np.ndarray:
+    """The iterations (1-based) whose best-so-far value is stored: 1, every ``every``-th, and ``n_iter``."""
+    n_iter, every = positive_int("n_iter", n_iter), positive_int("every", every)
+    return np.unique(np.r_[1, np.arange(every, n_iter + 1, every), n_iter])
+
+
+def validation_plan(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5,
+                    shift_seed: int = 2022) -> pd.DataFrame:
+    """The runs of :func:`run_validation`: ``experiment, optimizer, function, seed, shift_seed, sequential``.
+
+    ``origin``: seeds ``0 .. seeds-1`` (CMA-ES, by far the slowest, ``0 .. min(cmaes_seeds, seeds)-1``);
+    ``shifted``: seeds ``0 .. min(shifted_seeds, seeds)-1``, every function shifted by
+    ``random_shift(d, shift_seed)``; ``sequential``: seeds ``0 .. seeds-1``. A run's optimizer draws
+    from ``numpy.random.default_rng(seed)``.
+    """
+    seeds = positive_int("seeds", seeds)
+    cmaes_seeds = positive_int("cmaes_seeds", cmaes_seeds)
+    shifted_seeds = positive_int("shifted_seeds", shifted_seeds)
+    shift_seed = positive_int("shift_seed", shift_seed, minimum=0)
+    counts = {"origin": seeds, "shifted": min(shifted_seeds, seeds), "sequential": seeds}
+    rows = []
+    for experiment, (_, optimizers, functions) in EXPERIMENTS.items():
+        for name in optimizers:
+            n = min(cmaes_seeds, seeds) if (experiment, name) == ("origin", "cmaes") else counts[experiment]
+            for fn in functions:
+                for seed in range(n):
+                    rows.append(dict(experiment=experiment, optimizer=name, function=fn, seed=seed,
+                                     shift_seed=shift_seed if experiment == "shifted" else None,
+                                     sequential=experiment == "sequential"))
+    plan = pd.DataFrame(rows)
+    plan["shift_seed"] = plan["shift_seed"].astype("Int64")
+    return plan
+
+
+def _run_row(i, name, function, seed, shift_seed, sequential, d, n_agents, n_iter):
+    options = {"sequential": True} if sequential else None
+    shift = None if shift_seed is None or pd.isna(shift_seed) else int(shift_seed)
+    return (i,) + _one(name, function, int(seed), int(d), int(n_agents), int(n_iter), shift, options)[3:]
+
+
+def rerun(row):
+    """Recompute one run (a row of ``optim_validation.csv``, a mapping or a Series) from its seed.
+
+    Returns the :class:`~tsompc.optim.OptimizeResult`; its ``f``, ``n_evals``, ``nit`` and ``history``
+    are the row's ``f``, ``n_evals``, ``nit`` and (at the stored iterations) its history.
+    """
+    row = dict(row)
+    missing = [c for c in ("optimizer", "function", "seed", "d", "n_agents", "n_iter") if c not in row]
+    if missing:
+        raise ValueError(f"row lacks {missing}")
+    return _run_row(0, row["optimizer"], row["function"], row["seed"], row.get("shift_seed"),
+                    bool(row.get("sequential", False)), row["d"], row["n_agents"], row["n_iter"])[1]
+
+
+def run_validation(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5, shift_seed: int = 2022,
+                   d: int = 30, n_agents: int = 30, n_iter: int = 500, n_jobs: int = 1,
+                   history_every: int = 5, progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run the chapter's validation (:func:`validation_plan`) and return ``(runs, history)``.
+
+    ``runs`` has the :data:`RUN_COLUMNS`, in the plan's order; ``history`` the
+    :data:`HISTORY_COLUMNS` for the ``origin`` runs at :func:`history_iterations` ``(n_iter,
+    history_every)`` (the convergence figure). The results do not depend on ``n_jobs`` (loky
+    processes, longest runs first); ``progress`` shows a tqdm bar on stderr.
+    """
+    from tqdm.auto import tqdm
+
+    plan = validation_plan(seeds, cmaes_seeds, shifted_seeds, shift_seed)
+    d = positive_int("d", d, minimum=2)                   # CMA-ES (pycma) needs d >= 2
+    n_agents = positive_int("n_agents", n_agents, minimum=max(c.min_agents for c in OPTIMIZERS.values()))
+    n_iter = positive_int("n_iter", n_iter)
+    n_jobs = positive_int("n_jobs", n_jobs)
+    history_every = positive_int("history_every", history_every)
+    jobs = [(i, r.optimizer, r.function, r.seed, r.shift_seed, r.sequential, d, n_agents, n_iter)
+            for i, r in enumerate(plan.itertuples(index=False))]
+    cost = [_COST.get(j[1], 1.0) * (_SEQUENTIAL_COST if j[5] else 1.0) for j in jobs]
+    order = sorted(range(len(jobs)), key=lambda i: -cost[i])
+    bar = tqdm(total=len(jobs), desc="validate", unit="run", file=sys.stderr, disable=not progress)
+    results = [None] * len(jobs)
+    if n_jobs == 1:
+        done = (_run_row(*jobs[i]) for i in order)
+    else:
+        from joblib import Parallel, delayed
+        done = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(
+            delayed(_run_row)(*jobs[i]) for i in order)
+    for i, res in done:
+        results[i] = res
+        bar.update()
+    bar.close()
+    runs = plan.copy()
+    runs["d"], runs["n_agents"], runs["n_iter"] = d, n_agents, n_iter
+    runs["f"] = [float(r.f) for r in results]
+    runs["n_evals"] = [int(r.n_evals) for r in results]
+    runs["nit"] = [int(r.nit) for r in results]
+    grid = history_iterations(n_iter, history_every)
+    parts = []
+    for row, res in zip(plan.itertuples(index=False), results):
+        if row.experiment != "origin":
+            continue
+        keep = grid[grid <= len(res.history)]
+        parts.append(pd.DataFrame({"experiment": row.experiment, "optimizer": row.optimizer,
+                                   "function": row.function, "seed": int(row.seed), "iteration": keep,
+                                   "n_evals": res.history_nfev[keep - 1], "f_best": res.history[keep - 1]}))
+    history = pd.concat(parts, ignore_index=True)[list(HISTORY_COLUMNS)]
+    return runs[list(RUN_COLUMNS)], history
+
+
+def load_validation(directory) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    """Read ``(runs, history, provenance)`` written by ``python -m tsompc validate --out directory``.
+
+    Floats are read back bit for bit (``float_precision="round_trip"``).
+    """
+    from pathlib import Path
+    import json
+
+    directory = Path(directory)
+    runs = pd.read_csv(directory / VALIDATION_FILES["runs"], float_precision="round_trip",
+                       dtype={"shift_seed": "Int64", "sequential": bool})
+    history = pd.read_csv(directory / VALIDATION_FILES["history"], float_precision="round_trip")
+    provenance = json.loads((directory / VALIDATION_FILES["provenance"]).read_text())
+    return runs, history, provenance
