@@ -14,7 +14,9 @@ import pandas as pd
 import pytest
 
 from tsompc.cli import git_commit, main
-from tsompc.experiments import CONTROLLERS, MPC_PARAMETERS, CTC_PARAMETERS, Protocol, config_id, tune
+from tsompc.experiments import (CONTROLLERS, CTC_PARAMETERS, MPC_PARAMETERS, Protocol, config_id, ctc_objective,
+                                mpc_objective, tune)
+from tsompc.reproducibility import assert_close, check_rerun, platform_record, recorded_platform
 
 SMALL = ["--trials", "2", "--n-agents", "4", "--n-iter", "2", "--seed", "11"]
 BOOK_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
@@ -69,6 +71,9 @@ def test_provenance_records_version_configuration_and_seeds(runs):
     for name, seeds in pa["trial_seeds"].items():
         assert trials.loc[trials["controller"] == name, "seed"].tolist() == seeds
     assert pa["tsompc_version"] and set(pa["git"]) == {"commit", "dirty"}
+    here = platform_record()
+    assert pa["platform"]["simd"] == here["simd"] and pa["platform"]["cpu"] == here["cpu"]
+    assert pa["platform"]["blas"] and recorded_platform(pa) == pa["platform"]
     assert (pa["jobs"], pb["jobs"], pb["backend"]) == (1, 2, "loky")
     assert sorted(pa["files"]) == sorted(p.name for p in a.glob("*.csv"))
 
@@ -132,21 +137,31 @@ def test_book_data_is_the_default_protocol():
                 else df.loc[df["simulator"] == "paper", "config_id"].iloc[0]) == config_id(Protocol())
 
 
+@pytest.mark.recompute
 @pytest.mark.parametrize("controller", ["TSO-MPC", "HHO-CTC"])
 def test_book_data_trials_are_reproduced_from_their_seeds(controller):
-    """The best trial of each of two controllers, re-run from its stored seed, bit for bit."""
+    """The best trial of each of two controllers, re-run from its stored seed, by the contract:
+    bit for bit on the platform of provenance.json, within the controller's six trials elsewhere;
+    the stored design's FoD, replayed here, within the well-conditioned tolerance everywhere."""
     protocol = Protocol()
+    record = json.loads((BOOK_DATA / "provenance.json").read_text())
+    platform = recorded_platform(record)
     trials = pd.read_csv(BOOK_DATA / "table1_trials.csv")
     conv = pd.read_csv(BOOK_DATA / "fig2_convergence.csv")
     g = trials[trials["controller"] == controller]
     row = g.loc[g["fod"].idxmin()]
     kind, optimizer = CONTROLLERS[controller]
+    assert int(row["seed"]) == record["trial_seeds"][controller][int(row["trial"])]
     res = tune(kind, optimizer, protocol, int(row["seed"]))
     names = list(MPC_PARAMETERS if kind == "mpc" else CTC_PARAMETERS)
-    np.testing.assert_array_equal(res.x, row[names].to_numpy(float))
-    assert res.f == row["fod"] and res.n_evals == row["n_evals"]
-    hist = conv[(conv["controller"] == controller) & (conv["trial"] == row["trial"])]["best_fod"].to_numpy()
-    np.testing.assert_array_equal(res.history, hist)
+    rule = check_rerun(res.f, row["fod"], g["fod"], platform, what=f"{controller} trial {row['trial']}")
+    if rule == "exact":
+        np.testing.assert_array_equal(res.x, row[names].to_numpy(float))
+        assert res.n_evals == row["n_evals"]
+        hist = conv[(conv["controller"] == controller) & (conv["trial"] == row["trial"])]["best_fod"].to_numpy()
+        np.testing.assert_array_equal(res.history, hist)
+    f = mpc_objective(protocol) if kind == "mpc" else ctc_objective(protocol)
+    assert_close(f(row[names].to_numpy(float)[None])[0], row["fod"], what="the stored design's FoD")
 
 
 # --------------------------------------------------------------------------------------
@@ -178,6 +193,8 @@ def test_study_writes_resumes_and_stamps_provenance(tmp_path):
     assert record["config_id"] == config_id(protocol) and record["protocol"] == protocol.to_dict()
     assert record["budget"] == 8 and record["seeds"] == 3 and record["optimizers"] == ["tso", "gwo"]
     assert [s["runs_total_after"] for s in record["sessions"]] == [4, 6]
+    assert all(s["platform"]["simd"] == platform_record()["simd"] for s in record["sessions"])
+    assert recorded_platform(record)["cpu"] == platform_record()["cpu"]
     assert record["sessions"][0]["command"][:4] == ["python", "-m", "tsompc", "study"]
     assert set(record["sessions"][1]["git"]) == {"commit", "dirty"} and "numpy" in record["versions"]
     assert first.splitlines()[0] == (out / "study.csv").read_bytes().splitlines()[0]

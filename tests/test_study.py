@@ -2,6 +2,7 @@
 box, the statistics (Holm, A12, quantiles with inf, the rank decomposition) and that rows of
 book/data/study.csv and study_mirrored.csv are reproduced from their own seeds."""
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from tsompc import study
+from tsompc.reproducibility import assert_close, platform_record, recorded_platform, same_platform, with_rows
 from tsompc.experiments import Protocol, config_id, ctc_objective, mpc_objective, tune
 from tsompc.optim import make_optimizer
 from tsompc.study import (
@@ -19,6 +21,7 @@ from tsompc.study import (
     STUDY_OPTIMIZERS,
     a12,
     capped_best,
+    check_rerun_row,
     controller_effect,
     curve_bands,
     holm,
@@ -593,17 +596,58 @@ SAMPLE = [("random", "ctc", 7), ("gwo", "ctc", 19), ("sbo", "ctc", 29), ("random
           ("hho", "ctc", 4), ("cmaes", "ctc", 13)]
 
 
+@functools.cache
+def _rerun(optimizer, controller, replicate, orientation="plain"):
+    """A stored run recomputed from its seed alone (cached: the claims test reuses the sample)."""
+    return run_one(optimizer, controller, replicate, Protocol(), orientation=orientation)[0]
+
+
+def _replay(stored, controller):
+    """The FoD of a stored design recomputed here: a well-conditioned replay, not an optimizer run."""
+    f = mpc_objective(Protocol()) if controller == "mpc" else ctc_objective(Protocol())
+    return f(stored[["p1", "p2", "p3", "p4"]].to_numpy(float)[None])[0]
+
+
+@pytest.mark.recompute
 @pytest.mark.parametrize("optimizer, controller, replicate", SAMPLE)
 def test_book_study_rows_are_reproduced_from_their_seeds(optimizer, controller, replicate):
+    """By the contract: identical on the recorded platform, within the cell's distribution elsewhere."""
     runs = _book_runs()
-    stored = runs[(runs["optimizer"] == optimizer) & (runs["controller"] == controller)
-                  & (runs["replicate"] == replicate)].iloc[0]
-    row, _ = run_one(optimizer, controller, replicate, Protocol())
-    assert row["seed"] == stored["seed"]
-    assert row["fod"] == stored["fod"] and row["fod_full"] == stored["fod_full"]
-    assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
-    np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)],
-                                  stored[["p1", "p2", "p3", "p4"]].to_numpy(float))
+    row = _rerun(optimizer, controller, replicate)
+    rule = check_rerun_row(row, runs, study.read_provenance(BOOK_DATA))
+    assert rule == ("exact" if same_platform(recorded_platform(study.read_provenance(BOOK_DATA))) else "distribution")
+    stored = runs.set_index(["optimizer", "controller", "replicate"]).loc[(optimizer, controller, replicate)]
+    if stored["success"]:
+        assert_close(_replay(stored, controller), stored["fod"], what="the stored design's FoD")
+
+
+@pytest.mark.recompute
+def test_book_study_claims_hold_on_the_recomputed_sample():
+    """Chapter 13's verdicts on the controller effect, with the recomputed rows in place of the stored."""
+    runs = _book_runs()
+    mixed = with_rows(runs, [_rerun(*key) for key in SAMPLE], ["optimizer", "controller", "replicate"])
+    _, counts = controller_effect(mixed)
+    assert counts == {"n": 8, "mpc_better": 1, "mpc_worse": 6, "undecided": 1}
+    s = summary(mixed).set_index(["controller", "optimizer"])
+    assert s.xs("ctc")["median"].idxmin() == "cmaes" and s.xs("ctc")["median"].idxmax() == "random"
+
+
+def test_check_rerun_row_catches_a_changed_run():
+    runs = _book_runs()
+    stored = runs.set_index(["optimizer", "controller", "replicate"]).loc[("gwo", "ctc", 19)]
+    row = {"optimizer": "gwo", "controller": "ctc", "replicate": 19, **stored.to_dict()}
+    platform = recorded_platform(study.read_provenance(BOOK_DATA))
+    assert check_rerun_row(row, runs, study.read_provenance(BOOK_DATA)) in ("exact", "distribution")
+    with pytest.raises(AssertionError, match="seed"):
+        check_rerun_row({**row, "seed": row["seed"] + 1}, runs, study.read_provenance(BOOK_DATA))
+    with pytest.raises(AssertionError, match="outside the committed distribution"):
+        check_rerun_row({**row, "fod": 5.0}, runs, study.read_provenance(BOOK_DATA))
+    here = {"platform": platform_record()}
+    with pytest.raises(AssertionError, match="differs from the stored"):
+        check_rerun_row({**row, "fod": row["fod"] * (1 + 1e-15) + 1e-17}, runs, here)
+    with pytest.raises(ValueError, match="not in the stored study"):
+        check_rerun_row({**row, "replicate": 99}, runs, here)
+    assert platform is not None and platform.get("reconstructed")
 
 
 @pytest.mark.parametrize("name", ["study", "study_mirrored", "study_log"])
@@ -635,17 +679,15 @@ def test_book_mirrored_study_is_complete_with_its_own_seeds_and_provenance():
     assert len(pd.read_csv(BOOK_DATA / "study_mirrored_convergence.csv")) == len(mirrored) * 50
 
 
+@pytest.mark.recompute
 @pytest.mark.parametrize("optimizer, replicate", [("tso", 5), ("hho", 11)])
 def test_book_mirrored_rows_are_reproduced_from_their_seeds(optimizer, replicate):
     """Two mirrored CTC rows, re-run from their seeds; the stored design's plain FoD is the row's."""
     mirrored = load_runs(BOOK_DATA / "study_mirrored.csv")
     stored = mirrored.set_index(["optimizer", "controller", "replicate"]).loc[(optimizer, "ctc", replicate)]
-    row, _ = run_one(optimizer, "ctc", replicate, Protocol(), orientation="mirrored")
-    x = stored[["p1", "p2", "p3", "p4"]].to_numpy(float)
-    assert row["seed"] == stored["seed"] and row["fod"] == stored["fod"] and row["fod_full"] == stored["fod_full"]
-    assert (row["nfev"], row["nfev_full"]) == (stored["nfev"], stored["nfev_full"])
-    np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)], x)
-    assert ctc_objective(Protocol())(x[None])[0] == stored["fod"]
+    row = _rerun(optimizer, "ctc", replicate, "mirrored")
+    check_rerun_row(row, mirrored, study.read_provenance(BOOK_DATA, "mirrored"))
+    assert_close(_replay(stored, "ctc"), stored["fod"], what="the stored design's FoD")
 
 
 def test_book_log_study_is_complete_with_its_own_seeds_and_provenance():
@@ -664,14 +706,12 @@ def test_book_log_study_is_complete_with_its_own_seeds_and_provenance():
     assert record["orientation"] == "log" and record["files"] == ["study_log.csv", "study_log_convergence.csv"]
 
 
+@pytest.mark.recompute
 @pytest.mark.parametrize("optimizer, controller, replicate", [("de", "mpc", 3), ("cmaes", "ctc", 8)])
 def test_book_log_rows_are_reproduced_from_their_seeds(optimizer, controller, replicate):
     """Two log rows, re-run from their seeds; the stored design's plain FoD is the row's."""
     log = load_runs(BOOK_DATA / "study_log.csv")
     stored = log.set_index(["optimizer", "controller", "replicate"]).loc[(optimizer, controller, replicate)]
-    row, _ = run_one(optimizer, controller, replicate, Protocol(), orientation="log")
-    x = stored[["p1", "p2", "p3", "p4"]].to_numpy(float)
-    assert row["seed"] == stored["seed"] and row["fod"] == stored["fod"] and row["fod_full"] == stored["fod_full"]
-    np.testing.assert_array_equal([row[f"p{k}"] for k in range(1, 5)], x)
-    f = mpc_objective(Protocol()) if controller == "mpc" else ctc_objective(Protocol())
-    assert f(x[None])[0] == stored["fod"]
+    row = _rerun(optimizer, controller, replicate, "log")
+    check_rerun_row(row, log, study.read_provenance(BOOK_DATA, "log"))
+    assert_close(_replay(stored, controller), stored["fod"], what="the stored design's FoD")

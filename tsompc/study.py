@@ -80,7 +80,7 @@ __all__ = [
     "STUDY_OPTIMIZERS", "STUDY_CONTROLLERS", "RUN_COLUMNS", "CURVE_COLUMNS", "run_seed", "capped_best",
     "run_one", "run_study", "load_runs", "holm", "a12", "inf_quantile", "summary", "pairwise",
     "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
-    "read_provenance", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
+    "read_provenance", "check_rerun_row", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
     "R_MIN", "search_box",
 ]
 
@@ -322,6 +322,39 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
                           "n_evals": marks, "best_fod": running[marks - 1], "orientation": orientation},
                          columns=_columns(orientation, CURVE_COLUMNS))
     return row, curve
+
+
+def check_rerun_row(row: dict, runs: pd.DataFrame, provenance: dict | None) -> str:
+    """Check a run recomputed from its seed (:func:`run_one`) against the stored study ``runs``.
+
+    The rule is the book's reproducibility contract (:mod:`tsompc.reproducibility`): the seed
+    and the budget always equal the stored ones; on the platform ``provenance`` records, the FoD,
+    the uncut FoD, the evaluation counts and the parameters are identical (``"exact"``); on any
+    other platform the FoD and the uncut FoD each lie within the committed distribution of the
+    run's (optimizer, controller) cell (``"distribution"``). Raises AssertionError otherwise.
+    """
+    from .reproducibility import check_rerun, recorded_platform, same_platform
+
+    key = (row["optimizer"], row["controller"], int(row["replicate"]))
+    stored_runs = runs.set_index(["optimizer", "controller", "replicate"])
+    if key not in stored_runs.index:
+        raise ValueError(f"run {key} is not in the stored study")
+    stored = stored_runs.loc[key]
+    what = "{}-{}-{}".format(*key)
+    if int(row["seed"]) != int(stored["seed"]) or int(row["budget"]) != int(stored["budget"]):
+        raise AssertionError(f"{what}: seed/budget {row['seed']}/{row['budget']} differ from the stored "
+                             f"{stored['seed']}/{stored['budget']}")
+    platform = recorded_platform(provenance)
+    cell = runs[(runs["optimizer"] == key[0]) & (runs["controller"] == key[1])]
+    rule = check_rerun(row["fod"], stored["fod"], cell["fod"], platform, what=f"{what} fod")
+    check_rerun(row["fod_full"], stored["fod_full"], cell["fod_full"], platform, what=f"{what} fod_full")
+    if same_platform(platform):
+        got = [row["nfev"], row["nfev_full"], *(row[f"p{k}"] for k in range(1, 5))]
+        want = [stored["nfev"], stored["nfev_full"], *(stored[f"p{k}"] for k in range(1, 5))]
+        if not np.array_equal(np.asarray(got, float), np.asarray(want, float), equal_nan=True):
+            raise AssertionError(f"{what}: evaluations or parameters {got} differ from the stored {want} on the "
+                                 "platform that recorded them")
+    return rule
 
 
 def _atomic_csv(df: pd.DataFrame, path: Path) -> None:
