@@ -103,6 +103,10 @@ class ComputedTorque:
         any ``Ts``, never a design; zero lies on the stability boundary, where an
         optimizer's search box may end, so it is accepted (the loop then never
         settles and its FoD is inf) rather than stopping a tuning run.
+    u_max : float, optional
+        Torque limit in N m: every torque is clipped to ``[-u_max, u_max]`` per joint, the
+        actuator of the MPC (500 N m, §4.1). Default None: unbounded, as the paper's CTC
+        (its tuned designs stay within 13 N m on the step, chapter "Tuning the controllers").
 
     Attributes
     ----------
@@ -116,7 +120,8 @@ class ComputedTorque:
     ------
     ValueError
         If ``model_arm`` is not a TwoLinkArm, or a gain is negative, non-finite or of
-        the wrong shape, or ``kp`` and ``kd`` hold different numbers of designs.
+        the wrong shape, or ``kp`` and ``kd`` hold different numbers of designs, or
+        ``u_max`` is not a finite number > 0.
 
     Examples
     --------
@@ -127,9 +132,10 @@ class ComputedTorque:
 
     preview = 0
 
-    def __init__(self, model_arm: TwoLinkArm, kp, kd):
+    def __init__(self, model_arm: TwoLinkArm, kp, kd, u_max: float | None = None):
         if not isinstance(model_arm, TwoLinkArm):
             raise ValueError(f"model_arm must be a TwoLinkArm; got {type(model_arm).__name__}")
+        self.u_max = None if u_max is None else positive_scalar("u_max", u_max)
         kp = _gains("kp", kp)
         kd = _gains("kd", kd)
         try:
@@ -189,10 +195,13 @@ class ComputedTorque:
             raise ValueError(f"r must have shape (n, 4) and a shape (2,); got {r.shape} and {a.shape}")
         out = np.empty((self.n_agents, 2))
         _ctc_batch(self._p, self.kp, self.kd, x, r0, a, out)
+        if self.u_max is not None:
+            np.clip(out, -self.u_max, self.u_max, out=out)     # NaN (a diverged state) stays NaN
         return out
 
     def __repr__(self) -> str:
-        return f"ComputedTorque(n_agents={self.n_agents}, model_arm={self.model_arm!r})"
+        limit = "" if self.u_max is None else f", u_max={self.u_max:g}"
+        return f"ComputedTorque(n_agents={self.n_agents}, model_arm={self.model_arm!r}{limit})"
 
 
 def table1_gains(printed: str | Mapping[str, float], *, reading: str) -> tuple[np.ndarray, np.ndarray]:

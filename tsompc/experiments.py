@@ -226,6 +226,12 @@ class Protocol:
         Coefficients of Eq 12 for §4.3 (:data:`tsompc.trajectories.PAPER_FOURIER`).
     robustness_error : float
         Relative error of the plant's link lengths and masses in §4.4 (0.5: +-50 %).
+    ctc_u_max : float or None
+        Torque limit of the CTC in N m (:class:`~tsompc.ctc.ComputedTorque`'s ``u_max``);
+        default None, unbounded as in the paper (whose CTC designs stay within 13 N m on the
+        step). The fair comparison (:mod:`tsompc.fair`) sets it to ``u_max``, the MPC's bound.
+        Left out of :meth:`to_dict` (and so of :func:`config_id`) when None, so that the
+        paper's protocol keeps its identity.
     """
 
     Ts: float = 0.01
@@ -257,9 +263,12 @@ class Protocol:
     fourier: dict = field(default_factory=lambda: {k: (np.asarray(v).tolist() if k != "wf" else v)
                                                    for k, v in PAPER_FOURIER.items()}, hash=False)
     robustness_error: float = 0.5
+    ctc_u_max: float | None = None
 
     def __post_init__(self):
         s = object.__setattr__
+        if self.ctc_u_max is not None:
+            s(self, "ctc_u_max", positive_scalar("ctc_u_max", self.ctc_u_max))
         for name in ("Ts", "u_max", "duration", "trajectory_duration", "eta"):
             s(self, name, positive_scalar(name, getattr(self, name)))
         s(self, "transient", positive_scalar("transient", self.transient))
@@ -322,6 +331,8 @@ class Protocol:
         out["rise_limits"] = list(self.rise_limits)
         out["mpc_bounds"] = [list(b) for b in self.mpc_bounds]
         out["ctc_bounds"] = [list(b) for b in self.ctc_bounds]
+        if out["ctc_u_max"] is None:
+            del out["ctc_u_max"]
         return out
 
     # -- factories --------------------------------------------------------------------------
@@ -342,7 +353,8 @@ class Protocol:
     def ctc(self, params, arm=None) -> ComputedTorque:
         """The computed-torque controller for ``params`` (m, 4) = ``(kp1, kd1, kp2, kd2)``."""
         P = _params("params", params)
-        return ComputedTorque(TwoLinkArm() if arm is None else arm, kp=P[:, [0, 2]], kd=P[:, [1, 3]])
+        return ComputedTorque(TwoLinkArm() if arm is None else arm, kp=P[:, [0, 2]], kd=P[:, [1, 3]],
+                              u_max=self.ctc_u_max)
 
     def bounds(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
         """Search box ``(lb, ub)`` of the ``"mpc"`` or ``"ctc"`` parameters."""

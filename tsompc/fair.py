@@ -1,0 +1,360 @@
+"""A fair comparison of the MPC and the CTC: the same actuator, search boxes that do not bind.
+
+    runs = run_fair(out, optimizers=("tso", "cmaes"), seeds=2)      # writes out/fair_study.csv
+    row = run_one("tso", "mpc", "fod", 0)                           # one run, from its seed alone
+
+The paper's comparison gives the MPC a torque bound of 500 N m and the CTC none, and boxes the
+CTC's gains at 50 (a choice of this book: the paper gives no box), where its optima sit. Here both
+controllers get the same actuator (:data:`FAIR_PROTOCOL`: ``u_max = ctc_u_max = 500`` N m on the
+paper's simulator) and are searched on log10 scales over boxes wide enough that no optimum binds
+(:data:`FAIR_BOXES`):
+
+* CTC ``(kp1, kd1, kp2, kd2)``: ``log10 kp`` in ``[-1, 6]``, ``log10 kd`` in ``[-1, 4]``; the
+  torque limit, not the box, bounds the loop's aggressiveness.
+* MPC ``(Q1, Q2, R1, R2)`` with ``Q2 = 1``: the MPC's argmin does not change when ``Q`` and ``R``
+  are scaled together (the chapter "The FoD landscape"), so one weight fixes the scale and the
+  optimizer searches the three ratios, ``log10 Q1`` in ``[-8, 2]`` and ``log10 R1, log10 R2`` in
+  ``[-14, 2]``. (Searching all four would leave a ray of equal designs along which a run can drift
+  into a bound by chance.)
+
+Every tuned design records where it ended in its box, in the coordinates the optimizer searched
+(:func:`box_position`); a run *hits a bound* when a coordinate ends within :data:`BOUND_MARGIN`
+(2 %) of the box's width of a bound, and a cell is *box-bound* when half its runs or more do
+(:func:`box_bound_cells`).
+
+Two objectives (:data:`OBJECTIVES`): ``"fod"``, Eq 9 as printed (:func:`tsompc.experiments.demerit`),
+and ``"itae"``, the ITAE of Eq 10 summed over both joints over the whole 5 s step, a standard
+objective without Eq 9's ``ts - tr`` term (which is negative for a response that jumps into the
+settling band in one sample; :func:`negative_fod_designs`). Whatever the objective tuned, every row
+reports the tuned design's Eq 9 FoD (``fod``), its ITAE (``itae``) and its effort on the step: peak
+torque ``u_peak`` (N m) and ``u_l2 = int |u|^2 dt`` (N^2 m^2 s), both joints.
+
+Run ``r`` of an optimizer, a controller and an objective has the seed
+``SeedSequence(root_seed, spawn_key=(i, j, r, 3, k))`` (``i, j`` as in :func:`tsompc.study.run_seed`,
+``k`` the objective's index), independent of every other study's. Runs are cut at the study's
+equal budget of 1500 evaluations (:func:`tsompc.study.capped_best`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import __version__
+from ._validation import positive_int
+from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, config_id, demerit
+from .metrics import error_indices
+from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, capped_best
+from .trajectories import step
+
+__all__ = ["FAIR_PROTOCOL", "FAIR_BOXES", "OBJECTIVES", "BOUND_MARGIN", "FAIR_FILE", "FAIR_COLUMNS", "fair_seed",
+           "designs", "objective", "evaluate", "run_one", "run_fair", "box_position", "box_bound_cells",
+           "negative_fod_designs", "load_fair"]
+
+#: The paper's simulator and protocol with the CTC given the MPC's actuator: |u| <= 500 N m per joint.
+FAIR_PROTOCOL = Protocol(ctc_u_max=500.0)
+#: Search boxes in the coordinates the optimizer searches (log10 of each searched parameter).
+FAIR_BOXES = {
+    "ctc": {"names": ("kp1", "kd1", "kp2", "kd2"), "lower": (-1.0, -1.0, -1.0, -1.0), "upper": (6.0, 4.0, 6.0, 4.0)},
+    "mpc": {"names": ("Q1", "R1", "R2"), "lower": (-8.0, -14.0, -14.0), "upper": (2.0, 2.0, 2.0)},
+}
+#: The objectives a fair run can minimise.
+OBJECTIVES = ("fod", "itae")
+#: A coordinate within this fraction of its box's width of a bound "hits" the bound.
+BOUND_MARGIN = 0.02
+#: File of the committed fair study (in ``book/data``) and its provenance.
+FAIR_FILE = "fair_study.csv"
+FAIR_PROVENANCE = "fair_study_provenance.json"
+#: Columns of a row of the fair study.
+FAIR_COLUMNS = ("optimizer", "controller", "objective", "replicate", "seed", "budget", "value", "success",
+                "nfev", "fod", "itae", "u_peak", "u_l2", *CTC_PARAMETERS, *MPC_PARAMETERS,
+                "y1", "y2", "y3", "y4", "pos1", "pos2", "pos3", "pos4", "bound_hit", "bound_params",
+                "value_full", "nfev_full", "config_id", "tsompc_version")
+_KEY = ["optimizer", "controller", "objective", "replicate"]
+_FAIR_KEY = 3
+
+
+def fair_seed(root_seed: int, optimizer: str, controller: str, objective: str, replicate: int) -> int:
+    """The integer seed of one fair run: ``SeedSequence(root_seed, spawn_key=(i, j, r, 3, k))``."""
+    root = positive_int("root_seed", root_seed, minimum=0)
+    i = STUDY_OPTIMIZERS.index(_choice("optimizer", optimizer, STUDY_OPTIMIZERS))
+    j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
+    k = OBJECTIVES.index(_choice("objective", objective, OBJECTIVES))
+    r = positive_int("replicate", replicate, minimum=0)
+    ss = np.random.SeedSequence(root, spawn_key=(i, j, r, _FAIR_KEY, k))
+    return int(ss.generate_state(1, np.uint32)[0])
+
+
+def _box(controller: str) -> tuple[np.ndarray, np.ndarray]:
+    b = FAIR_BOXES[_choice("controller", controller, STUDY_CONTROLLERS)]
+    return np.array(b["lower"]), np.array(b["upper"])
+
+
+def designs(controller: str, Y) -> np.ndarray:
+    """The physical designs (m, 4) for the optimizer's points ``Y`` (m, d) in the log10 box.
+
+    CTC: ``(kp1, kd1, kp2, kd2) = 10**Y``. MPC: ``(Q1, Q2, R1, R2) = (10**y1, 1, 10**y2, 10**y3)``.
+    """
+    lb, ub = _box(controller)
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim != 2 or Y.shape[1] != lb.size:
+        raise ValueError(f"Y must have shape (m, {lb.size}) for the {controller}; got {Y.shape}")
+    X = 10.0 ** np.clip(Y, lb, ub)
+    if controller == "ctc":
+        return X
+    return np.column_stack([X[:, 0], np.ones(len(X)), X[:, 1], X[:, 2]])
+
+
+def evaluate(controller: str, X, protocol: Protocol = FAIR_PROTOCOL) -> pd.DataFrame:
+    """Eq 9's FoD, the ITAE and the step's effort of physical designs ``X`` (m, 4) on the unit step.
+
+    Columns ``fod``, ``itae`` (both inf for a diverged loop; ``fod`` inf also for one that never
+    settles), ``u_peak`` (max |u| over both joints, N m), ``u_l2`` (``int |u|^2 dt``, both joints).
+    """
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    ctrl = protocol.mpc(X) if _choice("controller", controller, STUDY_CONTROLLERS) == "mpc" else protocol.ctc(X)
+    resp = closed_loop(ctrl, protocol.plant(), step(), protocol.duration)
+    fod = demerit(resp, protocol)
+    alive = ~np.asarray(resp.diverged)
+    itae = np.full(len(X), np.inf)
+    if alive.any():
+        itae[alive] = error_indices(resp.t, resp.error[alive], axis=1, joint_axis=2, combine="sum",
+                                    rule=protocol.index_rule).itae
+    u = np.nan_to_num(np.asarray(resp.u, dtype=float), nan=np.inf)
+    u_peak = np.abs(u).max(axis=(1, 2))
+    u_l2 = (u * u).sum(axis=(1, 2)) * protocol.Ts           # torque held over each sample
+    u_peak[~alive], u_l2[~alive] = np.inf, np.inf
+    return pd.DataFrame({"fod": fod, "itae": itae, "u_peak": u_peak, "u_l2": u_l2})
+
+
+def objective(controller: str, name: str, protocol: Protocol = FAIR_PROTOCOL):
+    """The population-vectorised objective ``f(Y (m, d)) -> (m,)`` an optimizer minimises."""
+    _choice("objective", name, OBJECTIVES)
+
+    def f(Y):
+        return evaluate(controller, designs(controller, Y), protocol)[name].to_numpy()
+
+    return f
+
+
+def box_position(controller: str, y) -> np.ndarray:
+    """Where searched points ``y`` (m, d) sit in their box: 0 at the lower bound, 1 at the upper."""
+    lb, ub = _box(controller)
+    return (np.atleast_2d(np.asarray(y, dtype=float)) - lb) / (ub - lb)
+
+
+def _bounds_hit(controller: str, y) -> list[str]:
+    pos = box_position(controller, y)[0]
+    names = FAIR_BOXES[controller]["names"]
+    return [n for n, p in zip(names, pos) if p <= BOUND_MARGIN or p >= 1.0 - BOUND_MARGIN]
+
+
+def run_one(optimizer: str, controller: str, objective_name: str, replicate: int, *,
+            protocol: Protocol = FAIR_PROTOCOL, n_agents: int | None = None, n_iter: int | None = None,
+            budget: int | None = None, root_seed: int | None = None) -> dict:
+    """One fair tuning run from its own seed, cut at ``budget`` evaluations (default 1500).
+
+    ``n_agents`` and ``n_iter`` default to the protocol's 30 and 50. Returns one row of
+    :data:`FAIR_COLUMNS`.
+    """
+    from .optim import make_optimizer
+
+    _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
+    _choice("controller", controller, STUDY_CONTROLLERS)
+    _choice("objective", objective_name, OBJECTIVES)
+    n_agents = protocol.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
+    n_iter = protocol.n_iter if n_iter is None else positive_int("n_iter", n_iter)
+    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
+    if budget > n_agents * n_iter:
+        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
+    root = protocol.root_seed if root_seed is None else root_seed
+    seed = fair_seed(root, optimizer, controller, objective_name, replicate)
+    lb, ub = _box(controller)
+    f = objective(controller, objective_name, protocol)
+    ys, vs = [], []
+
+    def recorded(Y):
+        v = np.asarray(f(Y), dtype=float)
+        ys.append(np.array(Y, dtype=float))
+        vs.append(v.copy())
+        return v
+
+    opt = make_optimizer(optimizer, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed)
+    res = opt.optimize(recorded)
+    Y, v = np.concatenate(ys), np.concatenate(vs)
+    if v.size < budget:
+        raise ValueError(f"budget must be at most the {v.size} evaluations {optimizer} spent in its schedule; "
+                         f"got {budget}")
+    i, best = capped_best(v, budget)
+    row = {"optimizer": optimizer, "controller": controller, "objective": objective_name, "replicate": int(replicate),
+           "seed": seed, "budget": budget, "value": best, "success": bool(np.isfinite(best)),
+           "nfev": int(min(budget, v.size)), "value_full": float(res.f), "nfev_full": int(res.n_evals),
+           "config_id": config_id(protocol), "tsompc_version": __version__}
+    names = list(CTC_PARAMETERS if controller == "ctc" else MPC_PARAMETERS)
+    empty = {c: np.nan for c in (*CTC_PARAMETERS, *MPC_PARAMETERS, "y1", "y2", "y3", "y4",
+                                 "pos1", "pos2", "pos3", "pos4", "fod", "itae", "u_peak", "u_l2")}
+    row.update(empty)
+    if i < 0:
+        row.update({"bound_hit": False, "bound_params": ""})
+        return row
+    y = Y[i]
+    x = designs(controller, y[None])[0]
+    row.update(dict(zip(names, x.tolist())))
+    row.update({f"y{k + 1}": float(val) for k, val in enumerate(y)})
+    row.update({f"pos{k + 1}": float(val) for k, val in enumerate(box_position(controller, y)[0])})
+    row.update(evaluate(controller, x[None], protocol).iloc[0].to_dict())
+    hit = _bounds_hit(controller, y[None])
+    row.update({"bound_hit": bool(hit), "bound_params": " ".join(hit)})
+    return row
+
+
+def box_bound_cells(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (objective, controller, optimizer) cell: runs, runs that hit a bound, and ``box_bound``
+    (half the runs or more hit a bound), with the parameters that were hit and how often."""
+    rows = []
+    for (obj, c, o), g in runs.groupby(["objective", "controller", "optimizer"], sort=False):
+        ok = g[g["success"]]
+        hits = ok["bound_hit"].astype(bool)
+        params = pd.Series(" ".join(ok.loc[hits, "bound_params"]).split()).value_counts().to_dict()
+        rows.append({"objective": obj, "controller": c, "optimizer": o, "runs": len(g), "settled": len(ok),
+                     "hit_a_bound": int(hits.sum()), "box_bound": bool(hits.sum() >= len(g) / 2),
+                     "bounds_hit": ", ".join(f"{k} {v}" for k, v in params.items())})
+    return pd.DataFrame(rows)
+
+
+def negative_fod_designs(runs: pd.DataFrame) -> pd.DataFrame:
+    """The tuned designs whose Eq 9 FoD is below 0: a response that settles before it rises."""
+    return runs[np.isfinite(runs["fod"]) & (runs["fod"] < 0)]
+
+
+# ------------------------------------------------------------------------------------------
+# the study: every cell, resumable, atomic
+# ------------------------------------------------------------------------------------------
+
+def load_fair(path) -> pd.DataFrame:
+    """A fair-study CSV with its dtypes (``bound_params`` as text, empty when none)."""
+    path = Path(path)
+    try:
+        df = pd.read_csv(path, dtype={"bound_params": str}, keep_default_na=True)
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise ValueError(f"{path}: not a readable fair-study CSV ({exc})") from None
+    missing = [c for c in FAIR_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: not a fair-study CSV; missing columns {missing}")
+    df["bound_params"] = df["bound_params"].fillna("")
+    df["bound_hit"] = df["bound_hit"].astype(bool)
+    df["success"] = df["success"].astype(bool)
+    return df[list(FAIR_COLUMNS)]
+
+
+def _atomic_write(text: str, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _write(runs: pd.DataFrame, out: Path) -> None:
+    order = {k: i for i, k in enumerate(OBJECTIVES)}
+    runs = runs.assign(_o=runs["objective"].map(order), _c=runs["controller"].map(STUDY_CONTROLLERS.index),
+                       _p=runs["optimizer"].map(STUDY_OPTIMIZERS.index))
+    runs = runs.sort_values(["_o", "_c", "_p", "replicate"]).drop(columns=["_o", "_c", "_p"])
+    _atomic_write(runs[list(FAIR_COLUMNS)].to_csv(index=False, lineterminator="\n"), out / FAIR_FILE)
+
+
+def run_fair(out, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_CONTROLLERS, objectives=OBJECTIVES,
+             seeds: int = 30, protocol: Protocol = FAIR_PROTOCOL, n_agents: int | None = None,
+             n_iter: int | None = None, budget: int | None = None, jobs: int = 1, progress: bool = False,
+             argv=None) -> pd.DataFrame:
+    """Run (or finish) the fair study into ``out``: every missing run of the design, in parallel.
+
+    Resumable: rows already in ``out/fair_study.csv`` are kept and not recomputed; the file is
+    rewritten atomically after every finished run, so an interrupted study loses at most the
+    runs under way. ``out/fair_study_provenance.json`` records the protocol, boxes, seed rule,
+    versions and platform, with one session per invocation.
+    """
+    from joblib import Parallel, delayed
+
+    from .cli import git_commit
+    from .reproducibility import platform_record
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out must be a directory; got the file {out}")
+    for name, values, allowed in (("optimizers", optimizers, STUDY_OPTIMIZERS),
+                                  ("controllers", controllers, STUDY_CONTROLLERS),
+                                  ("objectives", objectives, OBJECTIVES)):
+        values = list(values)
+        if not values or len(set(values)) != len(values):
+            raise ValueError(f"{name} must be distinct names of {', '.join(allowed)}; got {values}")
+        for v in values:
+            _choice(name[:-1], v, allowed)
+    seeds = positive_int("seeds", seeds)
+    jobs = positive_int("jobs", jobs)
+    out.mkdir(parents=True, exist_ok=True)
+    n_agents = protocol.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
+    n_iter = protocol.n_iter if n_iter is None else positive_int("n_iter", n_iter)
+    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
+    prov_path = out / FAIR_PROVENANCE
+    previous = json.loads(prov_path.read_text()) if prov_path.exists() else None
+    setting = {"config_id": config_id(protocol), "n_agents": n_agents, "n_iter": n_iter, "budget": budget,
+               "boxes": FAIR_BOXES}
+    if previous and {k: previous.get(k) for k in setting} != json.loads(json.dumps(setting)):
+        raise ValueError(f"{out} holds a fair study of another setting ({ {k: previous.get(k) for k in setting} }); "
+                         "use another --out")
+    done = load_fair(out / FAIR_FILE) if (out / FAIR_FILE).exists() else pd.DataFrame(columns=list(FAIR_COLUMNS))
+    have = set(map(tuple, done[_KEY].astype({"replicate": int}).to_numpy().tolist())) if len(done) else set()
+    todo = [(o, c, k, r) for k in objectives for c in controllers for o in optimizers for r in range(seeds)
+            if (o, c, k, r) not in have]
+    git = git_commit()
+    t0 = time.perf_counter()
+    rows = [] if done.empty else [done]
+    completed = False
+    try:
+        tasks = (delayed(run_one)(o, c, k, r, protocol=protocol, n_agents=n_agents, n_iter=n_iter, budget=budget)
+                 for o, c, k, r in todo)
+        results = Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks) if jobs > 1 else \
+            (run_one(o, c, k, r, protocol=protocol, n_agents=n_agents, n_iter=n_iter, budget=budget)
+             for o, c, k, r in todo)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=len(todo), desc="fair study", unit="run", file=sys.stderr)
+        for row in results:
+            rows.append(pd.DataFrame([row]))
+            _write(pd.concat(rows, ignore_index=True), out)
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        completed = True
+    finally:
+        runs = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(FAIR_COLUMNS))
+        session = {"command": list(sys.argv if argv is None else argv), "git": git, "jobs": jobs,
+                   "elapsed_s": round(time.perf_counter() - t0, 3), "runs_total_after": int(len(runs)),
+                   "completed": completed, "platform": platform_record(),
+                   "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        sessions = list(previous.get("sessions", [])) if previous else []
+        record = {**json.loads(json.dumps(setting)), "tsompc_version": __version__, "protocol": protocol.to_dict(),
+                  "root_seed": protocol.root_seed, "objectives": list(OBJECTIVES),
+                  "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in "
+                               "STUDY_CONTROLLERS, replicate, 3, index in OBJECTIVES)).generate_state(1, uint32)[0]",
+                  "bound_rule": f"a run hits a bound when a searched coordinate ends within {BOUND_MARGIN:.0%} of "
+                                "its box's width of a bound; a cell is box-bound when half its runs or more do",
+                  "files": [FAIR_FILE], "sessions": sessions + [session],
+                  "elapsed_s_total": round(sum(s["elapsed_s"] for s in sessions + [session]), 3)}
+        if rows:
+            _atomic_write(json.dumps(record, indent=2, sort_keys=True) + "\n", prov_path)
+    return load_fair(out / FAIR_FILE) if (out / FAIR_FILE).exists() else runs
