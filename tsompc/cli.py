@@ -169,6 +169,12 @@ def _parser() -> argparse.ArgumentParser:
                     help="the search box as the optimizers see it: plain (default), mirrored (the design "
                          "lb + ub - y is simulated for the optimizer's y; files study_mirrored*.csv/json) or log "
                          "(the optimizer searches log10 of every parameter; files study_log*.csv/json)")
+    st.add_argument("--space", choices=("paper", "fair"), default="paper",
+                    help="paper (default): the paper's protocol, the CTC unbounded, boxes by --orientation; fair: "
+                         "both controllers limited to 500 N m, log10 boxes that do not bind (tsompc.fair), "
+                         "both --objectives; files fair_study.csv/_provenance.json")
+    st.add_argument("--objectives", nargs="+", default=["fod", "itae"], choices=("fod", "itae"), metavar="NAME",
+                    help="with --space fair: fod (Eq 9 as printed) and/or itae (Eq 10, 5 s step) (default both)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 03_tso",
@@ -226,7 +232,30 @@ def main(argv=None) -> int:
     return 0
 
 
+def _fair(args, argv) -> int:
+    from .fair import FAIR_PROTOCOL, run_fair
+
+    try:
+        if args.orientation != "plain":
+            raise ValueError("--orientation does not apply to --space fair (its boxes are log10 boxes)")
+        if args.seeds < 1 or args.jobs < 1:
+            raise ValueError(f"--seeds and --jobs must be integers >= 1; got {args.seeds} and {args.jobs}")
+        protocol = FAIR_PROTOCOL if args.seed is None else FAIR_PROTOCOL.replace(root_seed=args.seed)
+        t0 = time.perf_counter()
+        runs = run_fair(args.out, optimizers=args.optimizers, controllers=args.controllers, objectives=args.objectives,
+                        seeds=args.seeds, protocol=protocol, n_agents=args.n_agents, n_iter=args.n_iter,
+                        budget=args.budget, jobs=args.jobs, progress=not args.no_progress,
+                        argv=["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)])
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"fair study: {len(runs)} runs in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    return 0
+
+
 def _study(args, argv) -> int:
+    if args.space == "fair":
+        return _fair(args, argv)
     from .experiments import Protocol
     from .study import (STUDY_CONTROLLERS, STUDY_OPTIMIZERS, load_runs, provenance_record, read_provenance,
                         run_study, study_files)
@@ -370,8 +399,8 @@ def _validate(args, argv) -> int:
                     "points_per_run": int(history_iterations(args.n_iter, args.history_every).size)},
         "files": [VALIDATION_FILES["runs"], VALIDATION_FILES["history"]],
         "n_runs": len(runs),
-        "float_format": "CSV floats are written with Python's repr (read them with "
-                        "pandas.read_csv(..., float_precision='round_trip') to get the same bits)",
+        "float_format": "CSV floats are written with Python's repr: float(text) gives the same bits "
+                        "(so does pandas.read_csv)",
     }
     out = args.out
     out.mkdir(parents=True, exist_ok=True)

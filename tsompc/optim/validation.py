@@ -29,7 +29,8 @@ from .._validation import positive_int
 from . import OPTIMIZERS, make_optimizer
 from .testfunctions import BENCHMARKS
 
-__all__ = ["Runs", "run_benchmarks", "run_validation", "validation_plan", "rerun", "load_validation",
+__all__ = ["Runs", "run_benchmarks", "run_validation", "validation_plan", "rerun", "rerun_row", "check_rerun_row",
+           "load_validation", "RUN_KEYS",
            "history_iterations", "EXPERIMENTS", "VALIDATION_FILES", "RUN_COLUMNS", "HISTORY_COLUMNS", "summary_table", "check_levels", "convergence_bands", "PUBLISHED",
            "DERIVED", "LEVEL_NOTES", "random_search_best", "published_bound", "FLOORS", "LABELS", "KNOWN_MISSES"]
 
@@ -471,6 +472,63 @@ def rerun(row):
                     bool(row.get("sequential", False)), row["d"], row["n_agents"], row["n_iter"])[1]
 
 
+#: The columns that name a run of ``optim_validation.csv``.
+RUN_KEYS = ("experiment", "optimizer", "function", "seed")
+
+
+def rerun_row(row, result) -> dict:
+    """The row of ``optim_validation.csv`` that ``result`` (:func:`rerun` of ``row``) makes: ``row``'s keys
+    and protocol with the recomputed ``f``, ``n_evals`` and ``nit`` (for
+    :func:`tsompc.reproducibility.with_rows`)."""
+    out = {c: v for c, v in dict(row).items() if c in RUN_COLUMNS}
+    out.update(f=float(result.f), n_evals=int(result.n_evals), nit=int(result.nit))
+    return out
+
+
+def check_rerun_row(result, key, runs: pd.DataFrame, history: pd.DataFrame | None, provenance) -> str:
+    """Check a run recomputed from its seed (:func:`rerun`) against the stored one, by the book's contract.
+
+    ``key`` is the run's ``(experiment, optimizer, function, seed)`` (:data:`RUN_KEYS`) in ``runs``
+    (``optim_validation.csv``); ``history`` the stored histories; ``provenance`` the record written
+    with them. The rule is that of chaotic results in :mod:`tsompc.reproducibility`: on the platform the
+    provenance records, the final value, the evaluations and the stored history points (values and
+    evaluation counts) are identical (``"exact"``); on any other platform the final value and the
+    evaluations each lie within the committed distribution of the run's cell (same experiment,
+    optimizer and function; :func:`~tsompc.reproducibility.check_rerun`) and the history is a
+    best-so-far record that ends at the final value (``"distribution"``). The number of iterations,
+    fixed by the schedule, is equal everywhere. Raises AssertionError otherwise, ValueError for an
+    unknown key.
+    """
+    from ..reproducibility import check_rerun, recorded_platform, same_platform
+
+    key = tuple(key)
+    indexed = runs.set_index(list(RUN_KEYS))
+    if key not in indexed.index:
+        raise ValueError(f"run {key} is not in the stored runs")
+    stored = indexed.loc[key]
+    if isinstance(stored, pd.DataFrame):
+        raise ValueError(f"run {key} is stored more than once")
+    what = "{}/{}/{}/seed {}".format(*key)
+    platform = recorded_platform(provenance)
+    cell = runs[(runs["experiment"] == key[0]) & (runs["optimizer"] == key[1]) & (runs["function"] == key[2])]
+    rule = check_rerun(result.f, stored["f"], cell["f"], platform, what=f"{what}: f")
+    check_rerun(result.n_evals, stored["n_evals"], cell["n_evals"], platform, what=f"{what}: n_evals")
+    if int(result.nit) != int(stored["nit"]):
+        raise AssertionError(f"{what}: {result.nit} iterations, stored {stored['nit']}")
+    h = np.asarray(result.history, float)
+    if h.size != int(result.nit) or np.any(np.diff(h) > 0) or (h.size and h[-1] != result.f):
+        raise AssertionError(f"{what}: the recomputed history is not a best-so-far record ending at f")
+    if history is not None and same_platform(platform):
+        g = history[(history["experiment"] == key[0]) & (history["optimizer"] == key[1])
+                    & (history["function"] == key[2]) & (history["seed"] == key[3])].sort_values("iteration")
+        its = g["iteration"].to_numpy(int)
+        if its.size and (its.max() > h.size or
+                         not np.array_equal(h[its - 1], g["f_best"].to_numpy(float)) or
+                         not np.array_equal(np.asarray(result.history_nfev)[its - 1], g["n_evals"].to_numpy(int))):
+            raise AssertionError(f"{what}: the history differs from the stored one on the platform that recorded it")
+    return rule
+
+
 def run_validation(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5, shift_seed: int = 2022,
                    d: int = 30, n_agents: int = 30, n_iter: int = 500, n_jobs: int = 1,
                    history_every: int = 5, progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -526,14 +584,14 @@ def run_validation(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5
 def load_validation(directory) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """Read ``(runs, history, provenance)`` written by ``python -m tsompc validate --out directory``.
 
-    Floats are read back bit for bit (``float_precision="round_trip"``).
+    The floats were written with Python's ``repr``; pandas' parser reads them back bit for bit
+    (``tests/test_optim_validation.py`` checks it on the committed files).
     """
-    from pathlib import Path
     import json
+    from pathlib import Path
 
     directory = Path(directory)
-    runs = pd.read_csv(directory / VALIDATION_FILES["runs"], float_precision="round_trip",
-                       dtype={"shift_seed": "Int64", "sequential": bool})
-    history = pd.read_csv(directory / VALIDATION_FILES["history"], float_precision="round_trip")
+    runs = pd.read_csv(directory / VALIDATION_FILES["runs"], dtype={"shift_seed": "Int64", "sequential": bool})
+    history = pd.read_csv(directory / VALIDATION_FILES["history"])
     provenance = json.loads((directory / VALIDATION_FILES["provenance"]).read_text())
     return runs, history, provenance
