@@ -177,6 +177,17 @@ def _parser() -> argparse.ArgumentParser:
                     help="with --space fair: fod (Eq 9 as printed) and/or itae (Eq 10, 5 s step) (default both)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    fr = sub.add_parser("fronts", help="Pareto fronts of FoD, peak torque, energy and c_min for both controllers",
+                        description="NSGA-II (pymoo) fronts of both controllers at equal torque limits in the fair "
+                                    "box (tsompc.fronts); resumable (fronts already in DIR/fronts.csv are kept).")
+    fr.add_argument("--out", type=Path, required=True, help="output directory (fronts.csv, fronts_provenance.json)")
+    fr.add_argument("--seeds", type=int, default=10, help="NSGA-II runs per controller (default 10)")
+    fr.add_argument("--pop-size", type=int, default=100, help="population (default 100)")
+    fr.add_argument("--n-gen", type=int, default=100, help="generations (default 100)")
+    fr.add_argument("--jobs", type=int, default=1, help="parallel loky workers (default 1)")
+    fr.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
+                    metavar="NAME", help="subset of ctc mpc (default both)")
+
     va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 03_tso",
                         description="Run the benchmark validation of the optimizers (every optimizer x five "
                                     "benchmark functions, the shifted-minimum runs, the authors' sequential loops) "
@@ -205,6 +216,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "study":
         return _study(args, argv)
+    if args.command == "fronts":
+        return _fronts(args, argv)
     if args.command == "validate":
         return _validate(args, argv)
     from .experiments import Protocol, reproduce
@@ -229,6 +242,21 @@ def main(argv=None) -> int:
                         jobs=args.jobs, backend=args.backend, elapsed=elapsed, git=checkout)
     (Path(args.out) / "provenance.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
     print(f"wrote {len(paths) + 1} files to {args.out} in {elapsed:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _fronts(args, argv) -> int:
+    from .fronts import run_fronts
+
+    t0 = time.perf_counter()
+    try:
+        frame = run_fronts(args.out, controllers=args.controllers, seeds=args.seeds, pop_size=args.pop_size,
+                           n_gen=args.n_gen, jobs=args.jobs,
+                           argv=["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)])
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 
 
