@@ -88,14 +88,23 @@ def test_box_position_and_bound_hits():
     assert fair._bounds_hit("mpc", [[-8 + 0.021 * 10, -6.0, 1.0]]) == []
 
 
-def test_box_bound_cells_count_half_or_more():
-    rows = [{"objective": "fod", "controller": "ctc", "optimizer": "tso", "success": True,
-             "bound_hit": h, "bound_params": "kp1" if h else ""} for h in (True, True, False, False)]
-    rows += [{"objective": "fod", "controller": "mpc", "optimizer": "tso", "success": True,
-              "bound_hit": h, "bound_params": "R1 R2" if h else ""} for h in (True, False, False, False)]
-    cells = fair.box_bound_cells(pd.DataFrame(rows)).set_index("controller")
-    assert cells.loc["ctc", "box_bound"] and not cells.loc["mpc", "box_bound"]
-    assert cells.loc["ctc", "bounds_hit"] == "kp1 2" and cells.loc["mpc", "hit_a_bound"] == 1
+def _cell_rows(controller, positions):
+    return [{"objective": "fod", "controller": controller, "optimizer": "tso", "success": True,
+             **{f"pos{k + 1}": (p[k] if k < len(p) else np.nan) for k in range(4)}} for p in positions]
+
+
+def test_box_bound_cells_count_half_or_more_at_a_chosen_bound():
+    mid = [0.5, 0.5, 0.5, 0.5]
+    ctc = _cell_rows("ctc", [[0.0, 0.5, 0.5, 0.5], [0.5, 0.995, 0.5, 0.5], mid, mid])
+    mpc = _cell_rows("mpc", [[0.5, 0.0, 0.01], [0.5, 0.015, 0.5], [0.5, 0.5, 0.0], mid[:3]])
+    cells = fair.box_bound_cells(pd.DataFrame(ctc + mpc)).set_index("controller")
+    assert cells.loc["ctc", "box_bound"] and cells.loc["ctc", "hit_a_chosen_bound"] == 2
+    assert cells.loc["ctc", "bounds_hit"] in ("kp1 lower 1, kd1 upper 1", "kd1 upper 1, kp1 lower 1")
+    # the MPC's R lower ends stand for R = 0 (physical): three runs there, the cell is not box-bound
+    assert cells.loc["mpc", "hit_a_bound"] == 3 and cells.loc["mpc", "hit_only_physical"] == 3
+    assert not cells.loc["mpc", "box_bound"]
+    q1_low = _cell_rows("mpc", [[0.0, 0.5, 0.5]] * 2 + [mid[:3]] * 2)
+    assert fair.box_bound_cells(pd.DataFrame(q1_low))["box_bound"].all()
 
 
 def test_fair_seeds_are_their_own_key():
@@ -206,3 +215,69 @@ def test_hypervolume_and_effort_on_a_hand_example():
     assert hv["ctc"] == pytest.approx((0.25 + 0.1875 - 0.125) * 0.25) and hv["mpc"] == 0.0
     eff = fronts.effort_at(pts, [0.3, 0.1]).set_index(["controller", "fod_at_most"])
     assert eff.loc[("ctc", 0.3), "u_peak"] == 375.0 and np.isnan(eff.loc[("ctc", 0.1), "u_peak"])
+
+
+# --------------------------------------------------------------------------------------
+# the committed fair study and fronts
+# --------------------------------------------------------------------------------------
+
+def _book_fair():
+    return fair.load_fair(BOOK_DATA / fair.FAIR_FILE), json.loads((BOOK_DATA / fair.FAIR_PROVENANCE).read_text())
+
+
+def test_book_fair_study_is_complete_saturating_and_not_box_bound():
+    runs, record = _book_fair()
+    assert runs.groupby(["objective", "controller", "optimizer"]).size().eq(30).all()
+    assert set(runs["objective"]) == set(fair.OBJECTIVES) and len(runs) == 2 * 2 * 8 * 30
+    assert set(runs["config_id"]) == {config_id(fair.FAIR_PROTOCOL)} and set(runs["budget"]) == {1500}
+    assert record["boxes"] == json.loads(json.dumps(fair.FAIR_BOXES)) and recorded_platform(record)
+    assert all(s == fair.fair_seed(2022, o, c, k, r) for o, c, k, r, s in
+               runs[["optimizer", "controller", "objective", "replicate", "seed"]].itertuples(index=False))
+    assert not fair.box_bound_cells(runs)["box_bound"].any()
+    ok = runs[runs["success"]]
+    for c in ("ctc", "mpc"):                                  # both at the same actuator, and both use it
+        peak = ok.loc[ok["controller"] == c, "u_peak"]
+        assert peak.max() <= 500.0 + 1e-9 and (peak > 499.999).any(), c
+
+
+FAIR_SAMPLE = [("random", "ctc", "fod", 3), ("tso", "mpc", "fod", 0), ("cmaes", "ctc", "itae", 5)]
+
+
+@pytest.mark.recompute
+@pytest.mark.parametrize("optimizer, controller, objective, replicate", FAIR_SAMPLE)
+def test_book_fair_rows_are_reproduced_from_their_seeds(optimizer, controller, objective, replicate):
+    """By the contract: the whole row identical on the recorded platform, the tuned value within its
+    cell elsewhere; the stored design's metrics replayed within the well-conditioned tolerance."""
+    runs, record = _book_fair()
+    stored = runs.set_index(["optimizer", "controller", "objective", "replicate"]).loc[
+        (optimizer, controller, objective, replicate)]
+    row = fair.run_one(optimizer, controller, objective, replicate)
+    assert row["seed"] == stored["seed"] and row["budget"] == stored["budget"]
+    cell = runs[(runs["optimizer"] == optimizer) & (runs["controller"] == controller) & (runs["objective"] == objective)]
+    platform = recorded_platform(record)
+    rule = check_rerun(row["value"], stored["value"], cell["value"].fillna(np.inf), platform,
+                       what=f"{optimizer}-{controller}-{objective}-{replicate}")
+    if rule == "exact":
+        for col in ("fod", "itae", "u_peak", "u_l2", "nfev", "value_full", "y1", "y2", "y3"):
+            assert row[col] == stored[col] or (np.isnan(row[col]) and np.isnan(stored[col])), col
+    names = ["kp1", "kd1", "kp2", "kd2"] if controller == "ctc" else ["Q1", "Q2", "R1", "R2"]
+    replay = fair.evaluate(controller, stored[names].to_numpy(float)[None]).iloc[0]
+    for col in ("fod", "itae", "u_peak", "u_l2"):
+        assert_close(replay[col], stored[col], what=col)
+
+
+def test_book_fronts_are_complete_and_their_points_replay():
+    frame = fronts.load_fronts(BOOK_DATA / fronts.FRONTS_FILE)
+    record = json.loads((BOOK_DATA / "fronts_provenance.json").read_text())
+    assert frame.groupby("controller")["seed"].nunique().to_dict() == {"ctc": 10, "mpc": 10}
+    assert recorded_platform(record) and set(frame["config_id"]) == {config_id(fair.FAIR_PROTOCOL)}
+    F = frame[list(fronts.OBJECTIVES)].to_numpy(float)
+    assert np.all(np.isfinite(F)) and (frame["u_peak"] <= 500.0 + 1e-9).all()
+    sample = frame.groupby("controller").head(2)
+    for c, g in sample.groupby("controller"):
+        y = g[[f"y{i}" for i in range(1, 5 if c == "ctc" else 4)]].to_numpy(float)
+        again = fronts.front_objectives(c, y)
+        for col in ("fod", "u_peak", "u_l2"):
+            assert_close(again[col].to_numpy(), g[col].to_numpy(), what=f"{c} {col}")
+        # c_min is a bisection on a yes/no outcome: a flipped decision at the boundary moves it by one step
+        assert np.all(np.abs(again["c_min"].to_numpy() - g["c_min"].to_numpy()) <= fronts.C_TOL)

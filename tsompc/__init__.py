@@ -14,9 +14,12 @@ optimizers of §3.1), :mod:`~tsompc.experiments` (the protocol and experiments o
 :mod:`~tsompc.readings` (which reading of the paper reproduces its tables).
 
 Beyond the paper: :mod:`~tsompc.study` (the factorial study of optimizers and controllers),
+:mod:`~tsompc.fair` and :mod:`~tsompc.fronts` (the comparison at equal torque limits and its
+Pareto fronts),
 :mod:`~tsompc.robustness` and :mod:`~tsompc.disturbances` (error surfaces, measurement noise,
 load torques), :mod:`~tsompc.nmpc` (nonlinear MPC with CasADi), :mod:`~tsompc.explore` (the
-interactive step responses), :mod:`~tsompc.plotting`; :mod:`~tsompc.cli` is ``python -m tsompc``
+interactive step responses), :mod:`~tsompc.plotting`; :mod:`~tsompc.reproducibility` states what
+recomputes how closely on which platform; :mod:`~tsompc.cli` is ``python -m tsompc``
 and :mod:`~tsompc.notebooks` re-executes the book.
 """
 

@@ -19,8 +19,9 @@ paper's simulator) and are searched on log10 scales over boxes wide enough that 
 
 Every tuned design records where it ended in its box, in the coordinates the optimizer searched
 (:func:`box_position`); a run *hits a bound* when a coordinate ends within :data:`BOUND_MARGIN`
-(2 %) of the box's width of a bound, and a cell is *box-bound* when half its runs or more do
-(:func:`box_bound_cells`).
+(2 %) of the box's width of a bound, and a cell is *box-bound* when half its runs or more hit a
+bound that is a choice of the box rather than a physical limit (:data:`PHYSICAL_BOUNDS`: the MPC's
+torque weights, whose lower ends stand for R = 0; :func:`box_bound_cells`).
 
 Two objectives (:data:`OBJECTIVES`): ``"fod"``, Eq 9 as printed (:func:`tsompc.experiments.demerit`),
 and ``"itae"``, the ITAE of Eq 10 summed over both joints over the whole 5 s step, a standard
@@ -54,9 +55,9 @@ from .metrics import error_indices
 from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, capped_best
 from .trajectories import step
 
-__all__ = ["FAIR_PROTOCOL", "FAIR_BOXES", "OBJECTIVES", "BOUND_MARGIN", "FAIR_FILE", "FAIR_COLUMNS", "fair_seed",
+__all__ = ["FAIR_PROTOCOL", "FAIR_BOXES", "PHYSICAL_BOUNDS", "bounds_hit", "OBJECTIVES", "BOUND_MARGIN", "FAIR_FILE", "FAIR_COLUMNS", "fair_seed",
            "designs", "objective", "evaluate", "run_one", "run_fair", "box_position", "box_bound_cells",
-           "negative_fod_designs", "load_fair"]
+           "negative_fod_designs", "load_fair", "summary", "controller_effect"]
 
 #: The paper's simulator and protocol with the CTC given the MPC's actuator: |u| <= 500 N m per joint.
 FAIR_PROTOCOL = Protocol(ctc_u_max=500.0)
@@ -65,6 +66,11 @@ FAIR_BOXES = {
     "ctc": {"names": ("kp1", "kd1", "kp2", "kd2"), "lower": (-1.0, -1.0, -1.0, -1.0), "upper": (6.0, 4.0, 6.0, 4.0)},
     "mpc": {"names": ("Q1", "R1", "R2"), "lower": (-8.0, -14.0, -14.0), "upper": (2.0, 2.0, 2.0)},
 }
+#: Bounds that stand for a physical limit rather than a choice: the lower ends of the MPC's torque
+#: weights stand for R = 0 (no weight on the torque, the torque limit alone bounding it; a weight
+#: cannot be negative). Eq 9 does not change below R ~ 1e-8, so a run that ends at 1e-14 has found
+#: R -> 0; the chapter "A fair comparison" shows its design replays with R = 0 exactly.
+PHYSICAL_BOUNDS = {("mpc", "R1", "lower"): "R = 0: no torque weight", ("mpc", "R2", "lower"): "R = 0: no torque weight"}
 #: The objectives a fair run can minimise.
 OBJECTIVES = ("fod", "itae")
 #: A coordinate within this fraction of its box's width of a bound "hits" the bound.
@@ -151,9 +157,7 @@ def box_position(controller: str, y) -> np.ndarray:
 
 
 def _bounds_hit(controller: str, y) -> list[str]:
-    pos = box_position(controller, y)[0]
-    names = FAIR_BOXES[controller]["names"]
-    return [n for n, p in zip(names, pos) if p <= BOUND_MARGIN or p >= 1.0 - BOUND_MARGIN]
+    return [n for n, _ in bounds_hit(controller, box_position(controller, y))[0]]
 
 
 def run_one(optimizer: str, controller: str, objective_name: str, replicate: int, *,
@@ -215,17 +219,31 @@ def run_one(optimizer: str, controller: str, objective_name: str, replicate: int
     return row
 
 
+def bounds_hit(controller: str, positions) -> list[list[tuple[str, str]]]:
+    """For each row of box ``positions`` (m, d), the ``(parameter, "lower" | "upper")`` ends it lies
+    within :data:`BOUND_MARGIN` of."""
+    names = FAIR_BOXES[_choice("controller", controller, STUDY_CONTROLLERS)]["names"]
+    P = np.atleast_2d(np.asarray(positions, dtype=float))[:, :len(names)]
+    return [[(n, "lower" if p <= BOUND_MARGIN else "upper") for n, p in zip(names, row)
+             if p <= BOUND_MARGIN or p >= 1.0 - BOUND_MARGIN] for row in P]
+
+
 def box_bound_cells(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per (objective, controller, optimizer) cell: runs, runs that hit a bound, and ``box_bound``
-    (half the runs or more hit a bound), with the parameters that were hit and how often."""
+    """Per (objective, controller, optimizer) cell: runs, settled runs, runs that end at a bound of
+    their box (from the stored positions), those at a bound of :data:`PHYSICAL_BOUNDS` only, and
+    ``box_bound``: half the runs or more end at a bound that is not physical (then no winner may be
+    named from the cell), with the ends hit and how often."""
     rows = []
     for (obj, c, o), g in runs.groupby(["objective", "controller", "optimizer"], sort=False):
         ok = g[g["success"]]
-        hits = ok["bound_hit"].astype(bool)
-        params = pd.Series(" ".join(ok.loc[hits, "bound_params"]).split()).value_counts().to_dict()
+        hits = bounds_hit(c, ok[["pos1", "pos2", "pos3", "pos4"]].to_numpy(float)) if len(ok) else []
+        chosen = [[h for h in row if (c, *h) not in PHYSICAL_BOUNDS] for row in hits]
+        ends = pd.Series([f"{n} {side}" for row in hits for n, side in row], dtype=str).value_counts().to_dict()
+        n_any, n_chosen = sum(bool(r) for r in hits), sum(bool(r) for r in chosen)
         rows.append({"objective": obj, "controller": c, "optimizer": o, "runs": len(g), "settled": len(ok),
-                     "hit_a_bound": int(hits.sum()), "box_bound": bool(hits.sum() >= len(g) / 2),
-                     "bounds_hit": ", ".join(f"{k} {v}" for k, v in params.items())})
+                     "hit_a_bound": n_any, "hit_only_physical": n_any - n_chosen, "hit_a_chosen_bound": n_chosen,
+                     "box_bound": bool(n_chosen >= len(g) / 2),
+                     "bounds_hit": ", ".join(f"{k} {v}" for k, v in ends.items())})
     return pd.DataFrame(rows)
 
 
@@ -234,7 +252,31 @@ def negative_fod_designs(runs: pd.DataFrame) -> pd.DataFrame:
     return runs[np.isfinite(runs["fod"]) & (runs["fod"] < 0)]
 
 
+def summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (objective, controller, optimizer): runs, settled runs, and the medians of the objective
+    tuned (``value``), of Eq 9's FoD, the ITAE, the peak torque and the energy of the tuned designs
+    (inf counts as the worst value)."""
+    from .study import inf_quantile
+
+    rows = []
+    for (k, c, o), g in runs.groupby(["objective", "controller", "optimizer"], sort=False):
+        rows.append({"objective": k, "controller": c, "optimizer": o, "runs": len(g), "settled": int(g["success"].sum()),
+                     **{f"median {col}": inf_quantile(g[col].fillna(np.inf).to_numpy(float), 0.5)
+                        for col in ("value", "fod", "itae", "u_peak", "u_l2")}})
+    return pd.DataFrame(rows)
+
+
+def controller_effect(runs: pd.DataFrame, objective_name: str) -> tuple[pd.DataFrame, dict]:
+    """:func:`tsompc.study.controller_effect` on the objective a cell tuned (``value``): per optimizer
+    the probability that an MPC run beats a CTC run (A12), Mann-Whitney with Holm, and the counts."""
+    from .study import controller_effect as effect
+
+    g = runs[runs["objective"] == _choice("objective", objective_name, OBJECTIVES)]
+    return effect(g.assign(fod=g["value"].fillna(np.inf)))
+
+
 # ------------------------------------------------------------------------------------------
+# the study: every cell, resumable, atomic# ------------------------------------------------------------------------------------------
 # the study: every cell, resumable, atomic
 # ------------------------------------------------------------------------------------------
 
@@ -255,10 +297,15 @@ def load_fair(path) -> pd.DataFrame:
 
 
 def _atomic_write(text: str, path: Path) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory and a rename, so
+    that a reader or an interrupted writer never sees a partial file (mode 0666 less the umask)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", newline="") as fh:
             fh.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
