@@ -103,8 +103,8 @@ def test_box_bound_cells_count_half_or_more_at_a_chosen_bound():
     # the MPC's R lower ends stand for R = 0 (physical): three runs there, the cell is not box-bound
     assert cells.loc["mpc", "hit_a_bound"] == 3 and cells.loc["mpc", "hit_only_physical"] == 3
     assert not cells.loc["mpc", "box_bound"]
-    q1_low = _cell_rows("mpc", [[0.0, 0.5, 0.5]] * 2 + [mid[:3]] * 2)
-    assert fair.box_bound_cells(pd.DataFrame(q1_low))["box_bound"].all()
+    q1_high = _cell_rows("mpc", [[1.0, 0.5, 0.5]] * 2 + [mid[:3]] * 2)     # an upper end is a choice
+    assert fair.box_bound_cells(pd.DataFrame(q1_high))["box_bound"].all()
 
 
 def test_fair_seeds_are_their_own_key():

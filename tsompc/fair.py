@@ -20,8 +20,8 @@ paper's simulator) and are searched on log10 scales over boxes wide enough that 
 Every tuned design records where it ended in its box, in the coordinates the optimizer searched
 (:func:`box_position`); a run *hits a bound* when a coordinate ends within :data:`BOUND_MARGIN`
 (2 %) of the box's width of a bound, and a cell is *box-bound* when half its runs or more hit a
-bound that is a choice of the box rather than a physical limit (:data:`PHYSICAL_BOUNDS`: the MPC's
-torque weights, whose lower ends stand for R = 0; :func:`box_bound_cells`).
+bound that is a choice of the box rather than a physical limit (:data:`PHYSICAL_BOUNDS`: the lower
+ends of the MPC's weights, which stand for weight 0; :func:`box_bound_cells`).
 
 Two objectives (:data:`OBJECTIVES`): ``"fod"``, Eq 9 as printed (:func:`tsompc.experiments.demerit`),
 and ``"itae"``, the ITAE of Eq 10 summed over both joints over the whole 5 s step, a standard
@@ -66,11 +66,14 @@ FAIR_BOXES = {
     "ctc": {"names": ("kp1", "kd1", "kp2", "kd2"), "lower": (-1.0, -1.0, -1.0, -1.0), "upper": (6.0, 4.0, 6.0, 4.0)},
     "mpc": {"names": ("Q1", "R1", "R2"), "lower": (-8.0, -14.0, -14.0), "upper": (2.0, 2.0, 2.0)},
 }
-#: Bounds that stand for a physical limit rather than a choice: the lower ends of the MPC's torque
-#: weights stand for R = 0 (no weight on the torque, the torque limit alone bounding it; a weight
-#: cannot be negative). Eq 9 does not change below R ~ 1e-8, so a run that ends at 1e-14 has found
-#: R -> 0; the chapter "A fair comparison" shows its design replays with R = 0 exactly.
-PHYSICAL_BOUNDS = {("mpc", "R1", "lower"): "R = 0: no torque weight", ("mpc", "R2", "lower"): "R = 0: no torque weight"}
+#: Bounds that stand for a physical limit rather than a choice: the lower ends of the MPC's weights
+#: stand for weight 0 (a weight of Eq 4 cannot be negative): no weight on the torque (R1, R2 -> 0, the
+#: torque limit alone bounding it) or on the joint rates (Q1 -> 0, only the angles weighted). The
+#: objectives do not change as these weights go further down (the chapter "A fair comparison" sweeps
+#: them), so a run that ends there has found the weight-0 limit, not a corner of a chosen box.
+PHYSICAL_BOUNDS = {("mpc", "Q1", "lower"): "Q1 -> 0: joint rates not weighted",
+                   ("mpc", "R1", "lower"): "R1 -> 0: torque not weighted",
+                   ("mpc", "R2", "lower"): "R2 -> 0: torque not weighted"}
 #: The objectives a fair run can minimise.
 OBJECTIVES = ("fod", "itae")
 #: A coordinate within this fraction of its box's width of a bound "hits" the bound.
