@@ -14,6 +14,7 @@ chapters:
 - file: book/11_landscape
 - file: book/12_errata
 - file: book/13_factorial
+- file: book/17_fair
 - file: book/14_robustness_maps
 - file: book/15_nmpc
 - file: book/16_reproduce
