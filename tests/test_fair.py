@@ -281,3 +281,22 @@ def test_book_fronts_are_complete_and_their_points_replay():
             assert_close(again[col].to_numpy(), g[col].to_numpy(), what=f"{c} {col}")
         # c_min is a bisection on a yes/no outcome: a flipped decision at the boundary moves it by one step
         assert np.all(np.abs(again["c_min"].to_numpy() - g["c_min"].to_numpy()) <= fronts.C_TOL)
+
+
+def test_no_verdict_of_the_book_comes_from_a_box_bound_cell():
+    """Every row of the verdict tables of chapter 17 (one per optimizer and objective) compares two cells
+    that are not box-bound; a synthetic box-bound cell would be caught."""
+    runs, _ = _book_fair()
+    bound = fair.box_bound_cells(runs).set_index(["objective", "controller", "optimizer"])["box_bound"]
+    rows = 0
+    for k in fair.OBJECTIVES:
+        table, _ = fair.controller_effect(runs, k)
+        for o in table["optimizer"]:
+            assert not bound[(k, "mpc", o)] and not bound[(k, "ctc", o)], (k, o)
+            rows += 1
+    assert rows == 16
+    pushed = runs.copy()
+    sel = (pushed["objective"] == "fod") & (pushed["controller"] == "ctc") & (pushed["optimizer"] == "tso")
+    pushed.loc[sel, "pos1"] = 1.0                       # kp1 at its (chosen) upper end in every run
+    assert fair.box_bound_cells(pushed).set_index(["objective", "controller", "optimizer"]).loc[
+        ("fod", "ctc", "tso"), "box_bound"]
