@@ -2,6 +2,7 @@
 tuning trials and their seeds, the tables and the experiments of Figures 3-7."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -389,3 +390,32 @@ def test_reproduce_returns_every_table():
     assert list(tables["table1"]["controller"]) == list(CONTROLLERS)
     assert set(tables["table1_replay"]["simulator"]) == {"paper", "accurate"}
     assert set(tables["fig3_step"]["controller"]) == set(CONTROLLERS)
+
+
+# --------------------------------------------------------------------------------------
+# the well-conditioned tables of book/data, recomputed from the stored designs
+# --------------------------------------------------------------------------------------
+
+_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
+
+
+@pytest.mark.recompute
+def test_book_tables_recompute_within_the_contract():
+    """Table 2, the tracking summary and the robustness summary and scan, recomputed from the designs
+    of table1.csv, agree with the committed CSVs within the reproducibility contract (rtol 1e-9, atol
+    1e-12) on any platform: they are simulations and metrics of stored designs, not optimizer runs."""
+    from tsompc.experiments import (PARAMETERS, fourier_tracking, robustness, robustness_scan, robustness_summary,
+                                    table2, tracking_summary)
+    from tsompc.reproducibility import assert_frame_close
+
+    protocol = Protocol()
+    designs = pd.read_csv(_DATA / "table1.csv")[["controller", *PARAMETERS]]
+    assert_frame_close(table2(designs, protocol), pd.read_csv(_DATA / "table2.csv"))
+    ours = tracking_summary(fourier_tracking(designs, protocol), after=protocol.transient)
+    assert_frame_close(ours, pd.read_csv(_DATA / "tracking_summary.csv")[ours.columns])
+    summary = robustness_summary(robustness(designs, protocol), protocol)
+    assert_frame_close(summary, pd.read_csv(_DATA / "robustness_summary.csv")[summary.columns])
+    stored = pd.read_csv(_DATA / "robustness_scan.csv")
+    for where in ("plant", "model"):
+        scan = robustness_scan(designs, protocol, where=where)
+        assert_frame_close(scan, stored[stored["where"] == where].reset_index(drop=True)[scan.columns])

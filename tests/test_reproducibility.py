@@ -203,11 +203,11 @@ def test_foreign_features_on_arm_switch_off_every_dispatch_target():
     assert foreign_features(arm) == "ASIMDHP ASIMDDP"
 
 
-def test_command_line_prints_the_record_and_the_features():
-    out = subprocess.run([sys.executable, "-m", "tsompc.reproducibility"], capture_output=True, text=True,
-                         check=True).stdout
-    assert json.loads(out)["simd"] == platform_record()["simd"]
-    feats = subprocess.run([sys.executable, "-m", "tsompc.reproducibility", "--foreign-features"],
-                           capture_output=True, text=True, check=True).stdout.strip()
-    assert feats == foreign_features()
+def test_command_line_prints_the_record_and_the_features(capsys):
+    assert rp.main([]) == 0
+    assert json.loads(capsys.readouterr().out)["simd"] == platform_record()["simd"]
+    assert rp.main(["--foreign-features"]) == 0
+    assert capsys.readouterr().out.strip() == foreign_features()
+    assert rp.main(["--key"]) == 0
+    assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(platform_key(platform_record())))
     assert rp.CLASSES.keys() == {"bit-identical", "well-conditioned", "chaotic"}

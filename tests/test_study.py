@@ -591,9 +591,10 @@ def test_book_study_is_complete_and_of_the_default_protocol():
         assert r["seed"] == run_seed(2022, r["optimizer"], r["controller"], int(r["replicate"]))
 
 
-# fixed in advance: cheap CTC rows, a headline TSO-MPC row, a cut HHO-CTC run and CMA-ES, the best CTC cell
-SAMPLE = [("random", "ctc", 7), ("gwo", "ctc", 19), ("sbo", "ctc", 29), ("random", "mpc", 11), ("tso", "mpc", 0),
-          ("hho", "ctc", 4), ("cmaes", "ctc", 13)]
+# fixed in advance: a cheap CTC row, the headline TSO-MPC row, a cut HHO-CTC run and CMA-ES in the best CTC
+# cell (the two rows that move on an AVX2 machine: 0.1571 and 0.1024 -> 0.1086 with AVX2 off); the whole
+# sample runs twice in CI (natively and on the emulated foreign platform), so it is kept to four rows
+SAMPLE = [("gwo", "ctc", 19), ("tso", "mpc", 0), ("hho", "ctc", 4), ("cmaes", "ctc", 13)]
 
 
 @functools.cache
