@@ -52,7 +52,7 @@ from . import __version__
 from ._validation import positive_int
 from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, config_id, demerit
 from .metrics import error_indices
-from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, capped_best
+from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, recorded_run
 from .trajectories import step
 
 __all__ = ["FAIR_PROTOCOL", "FAIR_BOXES", "PHYSICAL_BOUNDS", "bounds_hit", "OBJECTIVES", "BOUND_MARGIN", "FAIR_FILE", "FAIR_COLUMNS", "fair_seed",
@@ -121,34 +121,44 @@ def designs(controller: str, Y) -> np.ndarray:
     return np.column_stack([X[:, 0], np.ones(len(X)), X[:, 1], X[:, 2]])
 
 
+def _step(controller: str, X, protocol: Protocol):
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    ctrl = protocol.mpc(X) if _choice("controller", controller, STUDY_CONTROLLERS) == "mpc" else protocol.ctc(X)
+    return closed_loop(ctrl, protocol.plant(), step(), protocol.duration)
+
+
+def _itae(resp, protocol: Protocol) -> np.ndarray:
+    alive = ~np.asarray(resp.diverged)
+    itae = np.full(alive.size, np.inf)
+    if alive.any():
+        itae[alive] = error_indices(resp.t, resp.error[alive], axis=1, joint_axis=2, combine="sum",
+                                    rule=protocol.index_rule).itae
+    return itae
+
+
 def evaluate(controller: str, X, protocol: Protocol = FAIR_PROTOCOL) -> pd.DataFrame:
     """Eq 9's FoD, the ITAE and the step's effort of physical designs ``X`` (m, 4) on the unit step.
 
     Columns ``fod``, ``itae`` (both inf for a diverged loop; ``fod`` inf also for one that never
     settles), ``u_peak`` (max |u| over both joints, N m), ``u_l2`` (``int |u|^2 dt``, both joints).
     """
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    ctrl = protocol.mpc(X) if _choice("controller", controller, STUDY_CONTROLLERS) == "mpc" else protocol.ctc(X)
-    resp = closed_loop(ctrl, protocol.plant(), step(), protocol.duration)
-    fod = demerit(resp, protocol)
+    resp = _step(controller, X, protocol)
     alive = ~np.asarray(resp.diverged)
-    itae = np.full(len(X), np.inf)
-    if alive.any():
-        itae[alive] = error_indices(resp.t, resp.error[alive], axis=1, joint_axis=2, combine="sum",
-                                    rule=protocol.index_rule).itae
     u = np.nan_to_num(np.asarray(resp.u, dtype=float), nan=np.inf)
     u_peak = np.abs(u).max(axis=(1, 2))
     u_l2 = (u * u).sum(axis=(1, 2)) * protocol.Ts           # torque held over each sample
     u_peak[~alive], u_l2[~alive] = np.inf, np.inf
-    return pd.DataFrame({"fod": fod, "itae": itae, "u_peak": u_peak, "u_l2": u_l2})
+    return pd.DataFrame({"fod": demerit(resp, protocol), "itae": _itae(resp, protocol), "u_peak": u_peak,
+                         "u_l2": u_l2})
 
 
 def objective(controller: str, name: str, protocol: Protocol = FAIR_PROTOCOL):
-    """The population-vectorised objective ``f(Y (m, d)) -> (m,)`` an optimizer minimises."""
-    _choice("objective", name, OBJECTIVES)
+    """The population-vectorised objective ``f(Y (m, d)) -> (m,)`` an optimizer minimises: the one
+    column of :func:`evaluate` it needs, computed alone (the tuning loop's hot path)."""
+    measure = {"fod": demerit, "itae": _itae}[_choice("objective", name, OBJECTIVES)]
 
     def f(Y):
-        return evaluate(controller, designs(controller, Y), protocol)[name].to_numpy()
+        return measure(_step(controller, designs(controller, Y), protocol), protocol)
 
     return f
 
@@ -184,22 +194,8 @@ def run_one(optimizer: str, controller: str, objective_name: str, replicate: int
     root = protocol.root_seed if root_seed is None else root_seed
     seed = fair_seed(root, optimizer, controller, objective_name, replicate)
     lb, ub = _box(controller)
-    f = objective(controller, objective_name, protocol)
-    ys, vs = [], []
-
-    def recorded(Y):
-        v = np.asarray(f(Y), dtype=float)
-        ys.append(np.array(Y, dtype=float))
-        vs.append(v.copy())
-        return v
-
     opt = make_optimizer(optimizer, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed)
-    res = opt.optimize(recorded)
-    Y, v = np.concatenate(ys), np.concatenate(vs)
-    if v.size < budget:
-        raise ValueError(f"budget must be at most the {v.size} evaluations {optimizer} spent in its schedule; "
-                         f"got {budget}")
-    i, best = capped_best(v, budget)
+    res, Y, v, i, best = recorded_run(opt, objective(controller, objective_name, protocol), budget, optimizer)
     row = {"optimizer": optimizer, "controller": controller, "objective": objective_name, "replicate": int(replicate),
            "seed": seed, "budget": budget, "value": best, "success": bool(np.isfinite(best)),
            "nfev": int(min(budget, v.size)), "value_full": float(res.f), "nfev_full": int(res.n_evals),

@@ -143,7 +143,11 @@ def run_front(controller: str, seed: int, *, pop_size: int = 40, n_gen: int = 40
     Y = np.atleast_2d(res.X) if res.X is not None else np.empty((0, lb.size))
     rows = []
     names = list(CTC_PARAMETERS if controller == "ctc" else MPC_PARAMETERS)
-    F = front_objectives(controller, Y, protocol) if len(Y) else pd.DataFrame(columns=list(OBJECTIVES))
+    # the objectives NSGA-II already computed for its final front (feasible points only: G < 0)
+    feasible = np.atleast_2d(res.G)[:, 0] < 0 if len(Y) else np.zeros(0, bool)
+    Y = Y[feasible]
+    F = pd.DataFrame(np.atleast_2d(res.F)[feasible] if len(Y) else np.empty((0, len(OBJECTIVES))),
+                     columns=list(OBJECTIVES))
     X = designs(controller, Y) if len(Y) else np.empty((0, 4))
     for k in range(len(Y)):
         row = {"controller": controller, "seed": int(seed), "point": k, **F.iloc[k].to_dict(),

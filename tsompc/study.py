@@ -80,7 +80,7 @@ __all__ = [
     "STUDY_OPTIMIZERS", "STUDY_CONTROLLERS", "RUN_COLUMNS", "CURVE_COLUMNS", "run_seed", "capped_best",
     "run_one", "run_study", "load_runs", "holm", "a12", "inf_quantile", "summary", "pairwise",
     "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
-    "read_provenance", "check_rerun_row", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
+    "read_provenance", "check_rerun_row", "recorded_run", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
     "R_MIN", "search_box",
 ]
 
@@ -244,6 +244,34 @@ def capped_best(values, budget: int) -> tuple[int, float]:
     return i, float(v[i])
 
 
+def recorded_run(opt, f, budget: int, name: str, points=None):
+    """Run the ask/tell optimizer ``opt`` on ``f`` to the end of its schedule, recording every point
+    evaluated, and cut the result at ``budget`` evaluations (:func:`capped_best`).
+
+    ``points`` maps the optimizer's batch to what is evaluated and recorded (default: the batch
+    itself). Returns ``(result, points, values, i, best)``: the uncut result, every recorded point
+    and value in evaluation order, and the index and value of the best within the budget (-1, inf
+    if none is finite). ValueError, naming the optimizer ``name``, if the schedule spent fewer
+    evaluations than the budget.
+    """
+    xs, vs = [], []
+
+    def recorded(Y):
+        X = np.array(Y if points is None else points(Y), dtype=float)
+        v = np.asarray(f(X), dtype=float)
+        xs.append(X)
+        vs.append(v.copy())
+        return v
+
+    res = opt.optimize(recorded)
+    X, v = np.concatenate(xs), np.concatenate(vs)
+    if v.size < budget:
+        raise ValueError(f"budget must be at most the {v.size} evaluations {name} spent in its schedule; "
+                         f"got {budget}")
+    i, best = capped_best(v, budget)
+    return res, X, v, i, best
+
+
 def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, budget: int | None = None,
             curve_step: int | None = None, orientation: str = "plain") -> tuple[dict, pd.DataFrame]:
     """Tune ``controller`` with ``optimizer`` from the seed of ``replicate``, cut at ``budget`` evaluations.
@@ -294,21 +322,8 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
     lb, ub = protocol.bounds(controller)
     ylb, yub = search_box(lb, ub, orientation)
     opt = make_optimizer(optimizer, ylb, yub, n_agents=protocol.n_agents, n_iter=protocol.n_iter, seed=seed)
-    xs, vs = [], []
-
-    def recorded(Y):
-        X = np.array(to_physical(Y, lb, ub, orientation), dtype=float)     # the designs simulated
-        v = np.asarray(f(X), dtype=float)
-        xs.append(X)
-        vs.append(v.copy())
-        return v
-
-    res = opt.optimize(recorded)
-    X, v = np.concatenate(xs), np.concatenate(vs)
-    if v.size < budget:
-        raise ValueError(f"budget must be at most the {v.size} evaluations {optimizer} spent in its schedule; "
-                         f"got {budget}")
-    i, best = capped_best(v, budget)
+    res, X, v, i, best = recorded_run(opt, f, budget, optimizer,
+                                      points=lambda Y: to_physical(Y, lb, ub, orientation))  # the designs simulated
     params = X[i] if i >= 0 else np.full(4, np.nan)
     row = {"optimizer": optimizer, "controller": controller, "replicate": int(replicate), "seed": seed,
            "budget": budget, "fod": best, "success": bool(np.isfinite(best)), "nfev": int(min(budget, v.size)),
