@@ -86,7 +86,8 @@ def test_progress_bar_goes_to_stderr(runs):
 @pytest.mark.parametrize("args, match", [
     (["--trials", "0"], "trials must be an integer >= 1"),
     (["--n-agents", "1"], "n_agents must be an integer >= 2"),
-    (["--jobs", "0"], "--jobs must be >= 1"),
+    (["--jobs", "0"], "--jobs must be an integer >= 1, or -1 for all cores"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler (a dask scheduler address) needs --backend dask"),
     (["--seed", "-1"], "root_seed must be an integer >= 0"),
 ])
 def test_bad_arguments_exit_with_status_2(args, match, tmp_path, capsys):
@@ -202,7 +203,9 @@ def test_study_writes_resumes_and_stamps_provenance(tmp_path):
 
 @pytest.mark.parametrize("args, match", [
     (["--seeds", "0"], "--seeds must be an integer >= 1"),
-    (["--jobs", "0"], "--jobs must be an integer >= 1"),
+    (["--jobs", "0"], "--jobs must be an integer >= 1, or -1 for all cores"),
+    (["--jobs", "-2"], "--jobs must be an integer >= 1, or -1 for all cores"),
+    (["--optimizers", "tso", "tso"], "optimizers must be distinct names"),
     (["--budget", "0"], "--budget must be an integer >= 1"),
     (["--budget", "1501"], "--budget must be at most n_agents x n_iter = 1500; got 1501"),
     (["--n-agents", "4", "--n-iter", "2", "--budget", "9"], "--budget must be at most n_agents x n_iter = 8; got 9"),
@@ -277,25 +280,27 @@ def test_study_orientation_log_writes_its_own_files(tmp_path):
     assert "replicate, 2)" in record["seed_rule"] and record["files"] == ["study_log.csv", "study_log_convergence.csv"]
 
 
-def test_an_interrupted_study_records_what_its_files_hold(tmp_path, monkeypatch):
-    """Ctrl-C after the first run: the provenance is written, from the stored runs, and the
-    interrupt propagates; the next session resumes and the record describes the files."""
+def test_an_interrupted_study_records_what_its_files_hold(tmp_path, monkeypatch, capsys):
+    """Ctrl-C during the second run: the first is kept, the session is recorded as interrupted, the
+    command exits 130; the next session resumes and the record describes the files, not the last call."""
     import tsompc.study as study
 
-    original = study.run_study
+    original, calls = study.run_one, []
 
     def interrupted(*args, **kwargs):
-        original(*args, **{**kwargs, "optimizers": ["tso"], "seeds": 1})
-        raise KeyboardInterrupt
+        calls.append(args)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)
 
     out = tmp_path / "s"
-    monkeypatch.setattr(study, "run_study", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        main(["study", "--out", str(out), *STUDY_SMALL, "--no-progress"])
+    monkeypatch.setattr(study, "run_one", interrupted)
+    assert main(["study", "--out", str(out), *STUDY_SMALL, "--no-progress"]) == 130
+    assert "the same command resumes" in capsys.readouterr().err
     record = json.loads((out / "study_provenance.json").read_text())
     assert (record["optimizers"], record["controllers"], record["seeds"]) == (["tso"], ["ctc"], 1)
-    assert [(s["runs_total_after"], s["completed"]) for s in record["sessions"]] == [(1, False)]
-    monkeypatch.setattr(study, "run_study", original)
+    assert [(s["runs_total_after"], s["status"]) for s in record["sessions"]] == [(1, "interrupted")]
+    monkeypatch.setattr(study, "run_one", original)
     assert main(["study", "--out", str(out), *STUDY_SMALL[:8], "--optimizers", "gwo", "--controllers", "ctc",
                  "--no-progress"]) == 0
     record = json.loads((out / "study_provenance.json").read_text())

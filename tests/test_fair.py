@@ -174,7 +174,7 @@ def test_run_fair_refuses_another_setting_and_a_file(tmp_path):
 
 def test_load_fair_names_a_bad_file(tmp_path):
     (tmp_path / "x.csv").write_text("a,b\n1,2\n")
-    with pytest.raises(ValueError, match="x.csv: not a fair-study CSV; missing columns"):
+    with pytest.raises(ValueError, match="x.csv: not a fair-study CSV; it lacks the columns"):
         fair.load_fair(tmp_path / "x.csv")
 
 

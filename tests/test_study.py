@@ -414,9 +414,12 @@ def test_run_study_refuses_to_mix_protocols(tmp_path):
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"optimizers": ["pso"]}, "optimizers must be one of"),
-    ({"controllers": ["pid"]}, "controllers must be one of ctc, mpc"),
-    ({"optimizers": []}, "must each name at least one entry"),
+    ({"optimizers": ["pso"]}, "optimizer must be one of"),
+    ({"controllers": ["pid"]}, "controller must be one of ctc, mpc"),
+    ({"optimizers": []}, "optimizers must be distinct names of"),
+    ({"optimizers": ["tso", "tso"]}, "optimizers must be distinct names of"),
+    ({"backend": "bogus"}, "backend must be one of loky, threading, dask"),
+    ({"scheduler": "tcp://127.0.0.1:1"}, "scheduler .* needs backend dask"),
     ({"seeds": 0}, "seeds must be an integer >= 1"),
     ({"jobs": 0}, "jobs must be an integer >= 1"),
     ({"budget": -5}, "budget must be an integer >= 1"),
@@ -430,7 +433,7 @@ def test_run_study_rejects_bad_arguments(kwargs, match):
 
 def test_load_runs_rejects_other_files(tmp_path):
     pd.DataFrame({"optimizer": ["tso"], "fod": [1.0]}).to_csv(tmp_path / "x.csv", index=False)
-    with pytest.raises(ValueError, match="is not a study file"):
+    with pytest.raises(ValueError, match="x.csv: not a study CSV; it lacks the columns"):
         load_runs(tmp_path / "x.csv")
 
 

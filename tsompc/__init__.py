@@ -23,20 +23,37 @@ recomputes how closely on which platform; :mod:`~tsompc.cli` is ``python -m tsom
 and :mod:`~tsompc.notebooks` re-executes the book.
 """
 
-from .arm import TwoLinkArm
-from .closed_loop import Response, simulate
-from .condensed import CondensedMPC
-from .ctc import ComputedTorque
-from .lpv import discretize, lpv_matrices
-from .metrics import error_indices, fod, step_metrics
-from .mpc import CvxpyMPC, MPCSolverError, paper_weights
-from .plant import Plant
-from .trajectories import PAPER_FOURIER, Trajectory, fourier, step
+import importlib
 
-__version__ = "0.1.0"
+# Names are imported on first use (PEP 562), so that ``python -m tsompc --help`` and ``--version``
+# do not pay for numba, CVXPY and SciPy.
+_HOMES = {
+    "TwoLinkArm": "arm", "Response": "closed_loop", "simulate": "closed_loop", "CondensedMPC": "condensed",
+    "ComputedTorque": "ctc", "discretize": "lpv", "lpv_matrices": "lpv", "error_indices": "metrics",
+    "fod": "metrics", "step_metrics": "metrics", "CvxpyMPC": "mpc", "MPCSolverError": "mpc",
+    "paper_weights": "mpc", "Plant": "plant", "PAPER_FOURIER": "trajectories", "Trajectory": "trajectories",
+    "fourier": "trajectories", "step": "trajectories",
+}
 
 __all__ = [
     "TwoLinkArm", "Plant", "Response", "simulate", "discretize", "lpv_matrices",
     "Trajectory", "step", "fourier", "PAPER_FOURIER", "ComputedTorque", "step_metrics", "fod",
     "error_indices", "CvxpyMPC", "CondensedMPC", "MPCSolverError", "paper_weights", "__version__",
 ]
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        from ._version import version
+
+        value = version()
+    elif name in _HOMES:
+        value = getattr(importlib.import_module(f".{_HOMES[name]}", __name__), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -76,20 +76,18 @@ def git_commit(path: Path | None = None) -> dict:
     return {"commit": sha or None, "dirty": bool(status.strip())}
 
 
-def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", elapsed=None, git=None) -> dict:
+def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", elapsed=None, git=None,
+               scheduler=None) -> dict:
     """The provenance record written next to the CSV files (see the module docstring).
 
     ``git`` is the :func:`git_commit` record taken before the run (default: taken now);
     taken after writing the results, it would count them as uncommitted changes.
+    :func:`write_results` adds each file's SHA-256.
     """
-    import numba
-    import numpy as np
-    import pandas as pd
-    import scipy
-
     from . import __version__
     from .experiments import CONTROLLERS, config_id, trial_seed
     from .reproducibility import platform_record
+    from .runner import installed_distributions
 
     return {
         "tsompc_version": __version__,
@@ -104,11 +102,11 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
         "command": list(sys.argv if argv is None else argv),
         "jobs": jobs,
         "backend": backend,
+        "scheduler": scheduler,
         "elapsed_s": None if elapsed is None else round(float(elapsed), 3),
         "python": platform.python_version(),
         "platform": platform_record(),
-        "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-                     "pandas": pd.__version__},
+        "versions": installed_distributions(),
         "files": sorted(f"{k}.csv" for k in tables),
         "units": {"ts_*": "s", "os_*": "% of the step", "t": "s", "q, q_ref, error": "rad", "u": "N m",
                   "kp": "1/s^2 (proportional gain, physical meaning)", "kd": "1/s (derivative gain)",
@@ -116,28 +114,101 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
     }
 
 
-def write_results(tables: dict, out: Path) -> list[Path]:
-    """Write each table as ``out/<name>.csv`` (floats at full precision); return the paths."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
+def write_results(tables: dict, out: Path, record: dict | None = None) -> list[Path]:
+    """Write each table as ``out/<name>.csv`` (floats at full precision) and ``record`` as
+    ``out/provenance.json``; return the paths.
+
+    Every file is written atomically (:func:`tsompc.runner.atomic_write`).  An old
+    ``provenance.json`` is removed first and the new one written last, with the SHA-256 of each
+    file it vouches for: a run interrupted while writing leaves no record claiming files it did
+    not finish.
+    """
+    import hashlib
+
+    from .runner import atomic_write, prepare_out
+
+    out = prepare_out(out)
+    if record is not None:
+        (out / "provenance.json").unlink(missing_ok=True)
+    paths, digests = [], {}
     for name, df in tables.items():
         path = out / f"{name}.csv"
-        df.to_csv(path, index=False, lineterminator="\n")
+        text = df.to_csv(index=False, lineterminator="\n")
+        atomic_write(path, text)
+        digests[path.name] = hashlib.sha256(text.encode()).hexdigest()
+        paths.append(path)
+    if record is not None:
+        path = out / "provenance.json"
+        atomic_write(path, json.dumps({**record, "sha256": digests}, indent=2, sort_keys=True) + "\n")
         paths.append(path)
     return paths
 
 
+DESCRIPTION = """\
+The long computations of the book tsompc (a reproduction of Li et al., Math. Biosci. Eng. 19(9), 2022,
+doi:10.3934/mbe.2022436). Each command writes tidy CSV files and a provenance record into a directory;
+the study commands are resumable and safe for several processes on one directory."""
+
+EXAMPLES = """\
+examples:
+  python -m tsompc reproduce --out results --jobs 2
+  python -m tsompc study --out book/data --seeds 30 --jobs 2
+  python -m tsompc study --out D --seeds 1 --optimizers tso random --controllers ctc \\
+      --n-agents 4 --n-iter 2 --backend dask                      # on a dask LocalCluster
+  python -m tsompc study --out D --backend dask --scheduler tcp://10.0.0.5:8786   # a running cluster
+  python -m tsompc study --out book/data --space fair --jobs -1
+  python -m tsompc fronts --out book/data --seeds 10 --jobs 2
+  python -m tsompc validate --out book/data --jobs 2
+
+Run "python -m tsompc COMMAND --help" for a command's options."""
+
+
+class _Version(argparse.Action):
+    """``--version``: the version from git and the commit, computed only when asked."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from ._version import version
+
+        git = git_commit()
+        where = "not a git checkout" if git["commit"] is None else \
+            f"commit {git['commit']}{', uncommitted changes' if git['dirty'] else ''}"
+        print(f"tsompc {version()} ({where})")
+        parser.exit()
+
+
+def _engine_options(p: argparse.ArgumentParser, what: str) -> None:
+    from .names import BACKENDS
+
+    g = p.add_argument_group("engine (tsompc.runner)")
+    g.add_argument("--jobs", type=int, default=1, help=f"parallel workers for the {what}, -1 for all cores or all "
+                                                      "workers of the dask cluster (default 1: in this process)")
+    g.add_argument("--backend", choices=BACKENDS, default="loky",
+                   help="joblib backend: loky (worker processes, default), threading, or dask (a LocalCluster of "
+                        "--jobs workers, or the scheduler at --scheduler)")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running dask scheduler (e.g. tcp://host:8786, as dask-jobqueue starts on "
+                        "Slurm/PBS); needs --backend dask")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m tsompc", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    rep = sub.add_parser("reproduce", help="run the experiments of §4 and write CSV results",
-                         description="Run Tables 1-2 and Figures 2-7 of the paper's §4 and write tidy CSVs.")
+    from .names import FAIR_OBJECTIVES, ORIENTATIONS, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+
+    formatter = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(prog="python -m tsompc", description=DESCRIPTION, epilog=EXAMPLES,
+                                     formatter_class=formatter)
+    parser.add_argument("--version", action=_Version, help="print the version (from git) and the commit, and exit")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    rep = sub.add_parser("reproduce", help="run the experiments of the paper's section 4 and write CSV results",
+                         formatter_class=formatter,
+                         description="Run Tables 1-2 and Figures 2-7 of the paper's section 4 (tuning trials, "
+                                     "step responses, tracking, robustness) and write one tidy CSV per table or "
+                                     "figure and provenance.json into --out. The same options give identical "
+                                     "files whatever --jobs and --backend are.",
+                         epilog="example:\n  python -m tsompc reproduce --out results --jobs 2")
     rep.add_argument("--trials", type=int, default=None, help="independent trials per controller (default 6)")
-    rep.add_argument("--jobs", type=int, default=1, help="parallel workers for the trials, -1 for all cores "
-                                                         "(default 1)")
-    rep.add_argument("--backend", default="loky", help="joblib backend: loky (default), threading, "
-                                                       "multiprocessing, or a registered one (dask, ray)")
     rep.add_argument("--out", type=Path, default=Path("results"), help="output directory (default ./results)")
     rep.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
     rep.add_argument("--n-iter", type=int, default=None, help="iterations (default 50)")
@@ -146,20 +217,24 @@ def _parser() -> argparse.ArgumentParser:
                      help="tune on the paper's simulator (default: Euler plant and model) or on the accurate "
                           "plant (Dormand-Prince, exact ZOH model)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-    from .study import ORIENTATIONS, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+    _engine_options(rep, "trials")
 
     st = sub.add_parser("study", help="the factorial study: every optimizer x both controllers, many seeds",
+                        formatter_class=formatter,
                         description="Tune every controller with every optimizer from --seeds seeds at one "
-                                    "evaluation budget; resumable (runs already in DIR/study.csv are skipped).")
+                                    "evaluation budget. Resumable: runs already stored in --out are kept. Several "
+                                    "processes (say, different --optimizers on machines sharing a disk) may write "
+                                    "to one --out at once: every finished run is recorded at once and merged.",
+                        epilog="examples:\n  python -m tsompc study --out book/data --seeds 30 --jobs 2\n"
+                               "  python -m tsompc study --out book/data --seeds 30 --jobs 2 --orientation mirrored\n"
+                               "  python -m tsompc study --out book/data --space fair --jobs -1")
     st.add_argument("--out", type=Path, required=True, help="output directory (study.csv, study_convergence.csv, "
                                                             "study_provenance.json)")
     st.add_argument("--seeds", type=int, default=30, help="replicates per optimizer and controller (default 30)")
-    st.add_argument("--jobs", type=int, default=1, help="parallel loky workers (default 1)")
     st.add_argument("--optimizers", nargs="+", default=list(STUDY_OPTIMIZERS), choices=STUDY_OPTIMIZERS,
-                    metavar="NAME", help=f"subset of {' '.join(STUDY_OPTIMIZERS)} (default all)")
+                    metavar="NAME", help=f"distinct names among {' '.join(STUDY_OPTIMIZERS)} (default all)")
     st.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
-                    metavar="NAME", help="subset of ctc mpc (default both)")
+                    metavar="NAME", help="ctc, mpc or both (default both)")
     st.add_argument("--budget", type=int, default=None, help="objective evaluations per run, at most "
                                                              "n_agents x n_iter (default n_agents x n_iter = 1500)")
     st.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
@@ -167,35 +242,39 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=None, help="root seed (default 2022)")
     st.add_argument("--orientation", choices=ORIENTATIONS, default="plain",
                     help="the search box as the optimizers see it: plain (default), mirrored (the design "
-                         "lb + ub - y is simulated for the optimizer's y; files study_mirrored*.csv/json) or log "
-                         "(the optimizer searches log10 of every parameter; files study_log*.csv/json)")
+                         "lb + ub - y is simulated for the optimizer's y; files study_mirrored*) or log "
+                         "(the optimizer searches log10 of every parameter; files study_log*)")
     st.add_argument("--space", choices=("paper", "fair"), default="paper",
                     help="paper (default): the paper's protocol, the CTC unbounded, boxes by --orientation; fair: "
                          "both controllers limited to 500 N m, log10 boxes that do not bind (tsompc.fair), "
-                         "both --objectives; files fair_study.csv/_provenance.json")
-    st.add_argument("--objectives", nargs="+", default=["fod", "itae"], choices=("fod", "itae"), metavar="NAME",
-                    help="with --space fair: fod (Eq 9 as printed) and/or itae (Eq 10, 5 s step) (default both)")
+                         "both --objectives; files fair_study.csv and fair_study_provenance.json")
+    st.add_argument("--objectives", nargs="+", default=list(FAIR_OBJECTIVES), choices=FAIR_OBJECTIVES,
+                    metavar="NAME", help="with --space fair: fod (Eq 9 as printed) and/or itae (Eq 10, 5 s step) "
+                                         "(default both)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _engine_options(st, "runs")
 
     fr = sub.add_parser("fronts", help="Pareto fronts of FoD, peak torque, energy and c_min for both controllers",
+                        formatter_class=formatter,
                         description="NSGA-II (pymoo) fronts of both controllers at equal torque limits in the fair "
-                                    "box (tsompc.fronts); resumable (fronts already in DIR/fronts.csv are kept).")
+                                    "box (tsompc.fronts). Resumable: fronts already stored in --out are kept.",
+                        epilog="example:\n  python -m tsompc fronts --out book/data --seeds 10 --jobs 2")
     fr.add_argument("--out", type=Path, required=True, help="output directory (fronts.csv, fronts_provenance.json)")
     fr.add_argument("--seeds", type=int, default=10, help="NSGA-II runs per controller (default 10)")
     fr.add_argument("--pop-size", type=int, default=100, help="population (default 100)")
     fr.add_argument("--n-gen", type=int, default=100, help="generations (default 100)")
-    fr.add_argument("--jobs", type=int, default=1, help="parallel loky workers (default 1)")
     fr.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
-                    metavar="NAME", help="subset of ctc mpc (default both)")
+                    metavar="NAME", help="ctc, mpc or both (default both)")
+    _engine_options(fr, "fronts")
 
     va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 03_tso",
+                        formatter_class=formatter,
                         description="Run the benchmark validation of the optimizers (every optimizer x five "
                                     "benchmark functions, the shifted-minimum runs, the authors' sequential loops) "
                                     "and write optim_validation.csv, optim_validation_history.csv and "
-                                    "optim_validation_provenance.json to DIR.")
+                                    "optim_validation_provenance.json to --out. The results do not depend on --jobs.",
+                        epilog="example:\n  python -m tsompc validate --out book/data --jobs 2")
     va.add_argument("--out", type=Path, required=True, help="output directory")
-    va.add_argument("--jobs", type=int, default=1, help="parallel loky workers (default 1); the results do not "
-                                                        "depend on it")
     va.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per optimizer and function (default 10)")
     va.add_argument("--cmaes-seeds", type=int, default=3, help="CMA-ES, the slowest, runs seeds "
                                                                "0..min(N, --seeds)-1 (default 3)")
@@ -208,40 +287,55 @@ def _parser() -> argparse.ArgumentParser:
     va.add_argument("--history-every", type=int, default=5, help="store the best value so far at iteration 1 "
                                                                  "and every N-th (default 5)")
     va.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _engine_options(va, "runs")
     return parser
 
 
-def main(argv=None) -> int:
-    """Entry point of ``python -m tsompc`` and of the ``tsompc`` script; returns the exit status."""
-    args = _parser().parse_args(argv)
-    if args.command == "study":
-        return _study(args, argv)
-    if args.command == "fronts":
-        return _fronts(args, argv)
-    if args.command == "validate":
-        return _validate(args, argv)
-    from .experiments import Protocol, reproduce
+def _command(argv) -> list[str]:
+    return ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)]
 
-    changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
-                                 ("root_seed", args.seed)) if v is not None}
+
+def main(argv=None) -> int:
+    """Entry point of ``python -m tsompc`` and of the ``tsompc`` script; returns the exit status.
+
+    Bad options give exit status 2 and one line naming the option, before anything is computed;
+    an interrupted study (Ctrl-C, SIGTERM) keeps every finished run and gives 130.
+    """
+    args = _parser().parse_args(argv)
+    run = {"reproduce": _reproduce, "study": _study, "fronts": _fronts, "validate": _validate}[args.command]
     try:
-        protocol = Protocol(**changes)
-        if args.simulator == "accurate":
-            protocol = protocol.accurate_plant()
-        if args.jobs == 0 or args.jobs < -1:
-            raise ValueError(f"--jobs must be >= 1, or -1 for all cores; got {args.jobs}")
+        from .runner import check_engine
+
+        check_engine(args.backend, args.jobs, args.scheduler, prefix="--")
+        return run(args, argv)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        out = getattr(args, "out", None)
+        print(f"interrupted: every finished run is kept in {out}; the same command resumes", file=sys.stderr)
+        return 130
+
+
+def _reproduce(args, argv) -> int:
+    from .experiments import Protocol, reproduce
+    from .runner import prepare_out
+
+    changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
+                                 ("root_seed", args.seed)) if v is not None}
+    protocol = Protocol(**changes)
+    if args.simulator == "accurate":
+        protocol = protocol.accurate_plant()
+    out = prepare_out(args.out)                   # refused now, not after the computation
     checkout = git_commit()                      # before the results are written
     t0 = time.perf_counter()
-    tables = reproduce(protocol, jobs=args.jobs, backend=args.backend, progress=not args.no_progress)
+    tables = reproduce(protocol, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                       progress=not args.no_progress)
     elapsed = time.perf_counter() - t0
-    paths = write_results(tables, args.out)
-    record = provenance(protocol, tables, argv=["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)],
-                        jobs=args.jobs, backend=args.backend, elapsed=elapsed, git=checkout)
-    (Path(args.out) / "provenance.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    print(f"wrote {len(paths) + 1} files to {args.out} in {elapsed:.1f} s", file=sys.stderr)
+    record = provenance(protocol, tables, argv=_command(argv), jobs=args.jobs, backend=args.backend,
+                        elapsed=elapsed, git=checkout, scheduler=args.scheduler)
+    paths = write_results(tables, out, record)
+    print(f"wrote {len(paths)} files to {out} in {elapsed:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -249,13 +343,9 @@ def _fronts(args, argv) -> int:
     from .fronts import run_fronts
 
     t0 = time.perf_counter()
-    try:
-        frame = run_fronts(args.out, controllers=args.controllers, seeds=args.seeds, pop_size=args.pop_size,
-                           n_gen=args.n_gen, jobs=args.jobs,
-                           argv=["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)])
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    frame = run_fronts(args.out, controllers=args.controllers, seeds=args.seeds, pop_size=args.pop_size,
+                       n_gen=args.n_gen, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                       argv=_command(argv))
     print(f"fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 
@@ -263,20 +353,14 @@ def _fronts(args, argv) -> int:
 def _fair(args, argv) -> int:
     from .fair import FAIR_PROTOCOL, run_fair
 
-    try:
-        if args.orientation != "plain":
-            raise ValueError("--orientation does not apply to --space fair (its boxes are log10 boxes)")
-        if args.seeds < 1 or args.jobs < 1:
-            raise ValueError(f"--seeds and --jobs must be integers >= 1; got {args.seeds} and {args.jobs}")
-        protocol = FAIR_PROTOCOL if args.seed is None else FAIR_PROTOCOL.replace(root_seed=args.seed)
-        t0 = time.perf_counter()
-        runs = run_fair(args.out, optimizers=args.optimizers, controllers=args.controllers, objectives=args.objectives,
-                        seeds=args.seeds, protocol=protocol, n_agents=args.n_agents, n_iter=args.n_iter,
-                        budget=args.budget, jobs=args.jobs, progress=not args.no_progress,
-                        argv=["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)])
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    if args.orientation != "plain":
+        raise ValueError("--orientation does not apply to --space fair (its boxes are log10 boxes)")
+    protocol = FAIR_PROTOCOL if args.seed is None else FAIR_PROTOCOL.replace(root_seed=args.seed)
+    t0 = time.perf_counter()
+    runs = run_fair(args.out, optimizers=args.optimizers, controllers=args.controllers, objectives=args.objectives,
+                    seeds=args.seeds, protocol=protocol, n_agents=args.n_agents, n_iter=args.n_iter,
+                    budget=args.budget, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                    progress=not args.no_progress, argv=_command(argv))
     print(f"fair study: {len(runs)} runs in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 
@@ -285,112 +369,53 @@ def _study(args, argv) -> int:
     if args.space == "fair":
         return _fair(args, argv)
     from .experiments import Protocol
-    from .study import (STUDY_CONTROLLERS, STUDY_OPTIMIZERS, load_runs, provenance_record, read_provenance,
-                        run_study, study_files)
+    from .study import run_study, study_files
 
     changes = {k: v for k, v in (("n_agents", args.n_agents), ("n_iter", args.n_iter), ("root_seed", args.seed))
                if v is not None}
-    try:
-        protocol = Protocol(**changes)
-        if args.seeds < 1:
-            raise ValueError(f"--seeds must be an integer >= 1; got {args.seeds}")
-        if args.jobs < 1:
-            raise ValueError(f"--jobs must be an integer >= 1; got {args.jobs}")
-        if args.budget is not None and args.budget < 1:
-            raise ValueError(f"--budget must be an integer >= 1; got {args.budget}")
-        schedule = protocol.n_agents * protocol.n_iter
-        if args.budget is not None and args.budget > schedule:
-            raise ValueError(f"--budget must be at most n_agents x n_iter = {schedule}; got {args.budget}")
-        previous = read_provenance(args.out, args.orientation)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    checkout = git_commit()
-    names = study_files(args.orientation)
+    protocol = Protocol(**changes)
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be an integer >= 1; got {args.seeds}")
+    if args.budget is not None and args.budget < 1:
+        raise ValueError(f"--budget must be an integer >= 1; got {args.budget}")
+    schedule = protocol.n_agents * protocol.n_iter
+    if args.budget is not None and args.budget > schedule:
+        raise ValueError(f"--budget must be at most n_agents x n_iter = {schedule}; got {args.budget}")
     t0 = time.perf_counter()
-    interrupted = None
-    try:
-        runs, _ = run_study(protocol, optimizers=args.optimizers, controllers=args.controllers, seeds=args.seeds,
-                            budget=args.budget, jobs=args.jobs, out=args.out, progress=not args.no_progress,
-                            orientation=args.orientation)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except BaseException as exc:                 # Ctrl-C, a killed worker: record what the files hold
-        interrupted = exc
-        path = Path(args.out) / names["runs"]
-        if not path.exists():
-            raise
-        runs = load_runs(path)
-    elapsed = time.perf_counter() - t0
-    budget = int(runs["budget"].iloc[0]) if len(runs) else protocol.n_agents * protocol.n_iter
-    command = ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)]
-    held = (set(runs["optimizer"]), set(runs["controller"]))
-    record = provenance_record(protocol, budget=budget, seeds=int(runs["replicate"].max()) + 1 if len(runs) else 0,
-                               optimizers=[o for o in STUDY_OPTIMIZERS if o in held[0]],
-                               controllers=[c for c in STUDY_CONTROLLERS if c in held[1]], argv=command,
-                               jobs=args.jobs, elapsed=elapsed, git=checkout, previous=previous, n_runs=len(runs),
-                               orientation=args.orientation, completed=interrupted is None)
-    (Path(args.out) / names["provenance"]).write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    if interrupted is not None:
-        print(f"interrupted: {len(runs)} runs in {args.out / names['runs']}, provenance written", file=sys.stderr)
-        raise interrupted
-    print(f"{len(runs)} runs in {args.out / names['runs']} ({elapsed:.1f} s)", file=sys.stderr)
+    runs, _ = run_study(protocol, optimizers=args.optimizers, controllers=args.controllers, seeds=args.seeds,
+                        budget=args.budget, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                        out=args.out, progress=not args.no_progress, orientation=args.orientation,
+                        argv=_command(argv))
+    print(f"{len(runs)} runs in {args.out / study_files(args.orientation)['runs']} "
+          f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write ``path`` through ``write(temporary_path)`` and ``os.replace`` (never a half-written file)."""
-    import tempfile
-
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)            # mkstemp makes 0600; give the file the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _validate(args, argv) -> int:
     """``python -m tsompc validate``: run :func:`tsompc.optim.validation.run_validation`, write its files."""
-    import cma
-    import joblib
-    import numpy as np
-    import pandas as pd
-    import scipy
-
     from . import __version__
     from .optim import OPTIMIZERS
     from .optim.validation import (EXPERIMENTS, VALIDATION_FILES, history_iterations, run_validation,
                                    validation_plan)
     from .reproducibility import platform_record
+    from .runner import atomic_write, installed_distributions, prepare_out
 
     options = {"--seeds": (args.seeds, 1), "--cmaes-seeds": (args.cmaes_seeds, 1),
                "--shifted-seeds": (args.shifted_seeds, 1), "--shift-seed": (args.shift_seed, 0),
-               "--jobs": (args.jobs, 1), "--dim": (args.dim, 2),
+               "--dim": (args.dim, 2),
                "--n-agents": (args.n_agents, max(c.min_agents for c in OPTIMIZERS.values())),
                "--n-iter": (args.n_iter, 1), "--history-every": (args.history_every, 1)}
-    try:
-        for name, (value, minimum) in options.items():
-            if value < minimum:
-                why = {"--dim": " (CMA-ES needs d >= 2)", "--n-agents": " (DE needs 5 agents)"}.get(name, "")
-                raise ValueError(f"{name} must be an integer >= {minimum}{why}; got {value}")
-        if args.out.exists() and not args.out.is_dir():
-            raise ValueError(f"--out must be a directory; {args.out} is a file")
-        plan = validation_plan(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    for name, (value, minimum) in options.items():
+        if value < minimum:
+            why = {"--dim": " (CMA-ES needs d >= 2)", "--n-agents": " (DE needs 5 agents)"}.get(name, "")
+            raise ValueError(f"{name} must be an integer >= {minimum}{why}; got {value}")
+    plan = validation_plan(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed)
+    out = prepare_out(args.out)                   # refused now, not after the computation
     checkout = git_commit()                      # before the results are written
     t0 = time.perf_counter()
     runs, history = run_validation(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed, d=args.dim,
                                    n_agents=args.n_agents, n_iter=args.n_iter, n_jobs=args.jobs,
+                                   backend=args.backend, scheduler=args.scheduler,
                                    history_every=args.history_every, progress=not args.no_progress)
     elapsed = time.perf_counter() - t0
     seeds_of = {experiment: {name: sorted(int(s) for s in plan.loc[(plan["experiment"] == experiment)
@@ -408,8 +433,8 @@ def _validate(args, argv) -> int:
         "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "python": platform.python_version(),
         "platform": platform_record(),
-        "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "pandas": pd.__version__,
-                     "cma": cma.__version__, "joblib": joblib.__version__},
+        "engine": {"backend": args.backend, "jobs": args.jobs, "scheduler": args.scheduler},
+        "versions": installed_distributions(),
         "protocol": {"d": args.dim, "n_agents": args.n_agents, "n_iter": args.n_iter},
         "experiments": {name: {"description": text, "optimizers": list(opts), "functions": list(fns),
                                "seeds": seeds_of[name], "runs": int((runs["experiment"] == name).sum())}
@@ -430,11 +455,8 @@ def _validate(args, argv) -> int:
         "float_format": "CSV floats are written with Python's repr: float(text) gives the same bits "
                         "(so does pandas.read_csv)",
     }
-    out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / VALIDATION_FILES["runs"], lambda p: runs.to_csv(p, index=False, lineterminator="\n"))
-    _atomic_write(out / VALIDATION_FILES["history"], lambda p: history.to_csv(p, index=False, lineterminator="\n"))
-    _atomic_write(out / VALIDATION_FILES["provenance"],
-                  lambda p: p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n"))
+    atomic_write(out / VALIDATION_FILES["runs"], runs.to_csv(index=False, lineterminator="\n"))
+    atomic_write(out / VALIDATION_FILES["history"], history.to_csv(index=False, lineterminator="\n"))
+    atomic_write(out / VALIDATION_FILES["provenance"], json.dumps(record, indent=2, sort_keys=True) + "\n")
     print(f"{len(runs)} runs in {out / VALIDATION_FILES['runs']} ({elapsed:.1f} s)", file=sys.stderr)
     return 0

@@ -533,7 +533,7 @@ def _run_trial(protocol: Protocol, controller: str, trial: int) -> TrialResult:
 
 
 def run_trials(protocol: Protocol, controllers=None, *, jobs: int = 1, backend: str = "loky",
-               progress: bool = False) -> list[TrialResult]:
+               scheduler: str | None = None, progress: bool = False) -> list[TrialResult]:
     """Tune every controller ``protocol.trials`` times, trials in parallel through joblib.
 
     Parameters
@@ -541,11 +541,10 @@ def run_trials(protocol: Protocol, controllers=None, *, jobs: int = 1, backend: 
     protocol : Protocol
     controllers : sequence of str, optional
         Keys of :data:`CONTROLLERS` (default all six).
-    jobs : int, optional
-        Parallel workers (default 1: in this process, no joblib); -1 for all cores.
-    backend : str, optional
-        A joblib backend (``"loky"`` default, ``"threading"``, ``"multiprocessing"``, or a
-        registered one such as dask's or ray's); the result does not depend on it.
+    jobs, backend, scheduler : optional
+        The engine of :mod:`tsompc.runner`: ``jobs`` workers (default 1: in this process; -1 all
+        cores), ``backend`` loky (default), threading or dask, ``scheduler`` a dask scheduler's
+        address (default: a LocalCluster); the result does not depend on them.
     progress : bool, optional
         Show a tqdm bar of completed trials on stderr (default False).
 
@@ -561,27 +560,19 @@ def run_trials(protocol: Protocol, controllers=None, *, jobs: int = 1, backend: 
     for name in names:
         if name not in CONTROLLERS:
             raise ValueError(f"controllers must be names of {tuple(CONTROLLERS)}; got {name!r}")
-    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs == 0 or jobs < -1:
-        raise ValueError(f"jobs must be an integer >= 1, or -1 for all cores; got {jobs!r}")
+    from functools import partial
+
+    from .runner import check_engine, execute
+
+    jobs = check_engine(backend, jobs, scheduler)
     # the MPC trials cost several times a CTC trial: start them first, to balance the workers
     tasks = sorted(((name, j) for name in names for j in range(protocol.trials)),
                    key=lambda t: CONTROLLERS[t[0]][0] != "mpc")
-    bar = tqdm(total=len(tasks), desc="tuning", unit="trial", file=sys.stderr, disable=not progress)
-    if jobs == 1:
-        results = []
-        for name, j in tasks:
-            results.append(_run_trial(protocol, name, j))
-            bar.update()
-    else:
-        from joblib import Parallel, delayed
-
-        gen = Parallel(n_jobs=int(jobs), backend=backend, return_as="generator_unordered")(
-            delayed(_run_trial)(protocol, name, j) for name, j in tasks)
-        results = []
-        for r in gen:
+    results = []
+    with tqdm(total=len(tasks), desc="tuning", unit="trial", file=sys.stderr, disable=not progress) as bar:
+        for _, r in execute(partial(_run_trial, protocol), tasks, jobs=jobs, backend=backend, scheduler=scheduler):
             results.append(r)
             bar.update()
-    bar.close()
     order = {name: i for i, name in enumerate(CONTROLLERS)}
     return sorted(results, key=lambda r: (order[r.controller], r.trial))
 
@@ -949,7 +940,7 @@ def robustness_frame(rob: dict, protocol: Protocol) -> pd.DataFrame:
 # ------------------------------------------------------------------------------------------
 # Everything of §4 in one call
 def reproduce(protocol: Protocol | None = None, *, jobs: int = 1, backend: str = "loky",
-              progress: bool = False) -> dict[str, pd.DataFrame]:
+              scheduler: str | None = None, progress: bool = False) -> dict[str, pd.DataFrame]:
     """Run every experiment of §4 and return the result tables by file stem.
 
     Keys: ``table1``, ``table1_trials``, ``table1_replay`` (the paper's parameters and the
@@ -961,7 +952,7 @@ def reproduce(protocol: Protocol | None = None, *, jobs: int = 1, backend: str =
     from .readings import evaluate_readings
 
     protocol = Protocol() if protocol is None else protocol
-    trials = run_trials(protocol, jobs=jobs, backend=backend, progress=progress)
+    trials = run_trials(protocol, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
     t1 = table1(trials, protocol)
     designs = t1[["controller", *PARAMETERS]]
     accurate = protocol.accurate_plant()

@@ -39,9 +39,7 @@ equal budget of 1500 evaluations (:func:`tsompc.study.capped_best`).
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -52,6 +50,7 @@ from . import __version__
 from ._validation import positive_int
 from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, config_id, demerit
 from .metrics import error_indices
+from .names import FAIR_OBJECTIVES
 from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, recorded_run
 from .trajectories import step
 
@@ -75,7 +74,7 @@ PHYSICAL_BOUNDS = {("mpc", "Q1", "lower"): "Q1 -> 0: joint rates not weighted",
                    ("mpc", "R1", "lower"): "R1 -> 0: torque not weighted",
                    ("mpc", "R2", "lower"): "R2 -> 0: torque not weighted"}
 #: The objectives a fair run can minimise.
-OBJECTIVES = ("fod", "itae")
+OBJECTIVES = FAIR_OBJECTIVES
 #: A coordinate within this fraction of its box's width of a bound "hits" the bound.
 BOUND_MARGIN = 0.02
 #: File of the committed fair study (in ``book/data``) and its provenance.
@@ -280,127 +279,84 @@ def controller_effect(runs: pd.DataFrame, objective_name: str) -> tuple[pd.DataF
 # ------------------------------------------------------------------------------------------
 
 def load_fair(path) -> pd.DataFrame:
-    """A fair-study CSV with its dtypes (``bound_params`` as text, empty when none)."""
-    path = Path(path)
-    try:
-        df = pd.read_csv(path, dtype={"bound_params": str}, keep_default_na=True)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise ValueError(f"{path}: not a readable fair-study CSV ({exc})") from None
-    missing = [c for c in FAIR_COLUMNS if c not in df.columns]
-    if missing:
-        raise ValueError(f"{path}: not a fair-study CSV; missing columns {missing}")
+    """A fair-study CSV with its dtypes (``bound_params`` as text, empty when none); ValueError naming
+    the file if it is unreadable, lacks a column or has an incomplete (truncated) row."""
+    from .runner import read_csv
+
+    df = read_csv(path, FAIR_COLUMNS, complete=(*_KEY, "seed", "budget", "tsompc_version"), what="fair-study",
+                  dtype={"bound_params": str}, keep_default_na=True)
     df["bound_params"] = df["bound_params"].fillna("")
     df["bound_hit"] = df["bound_hit"].astype(bool)
     df["success"] = df["success"].astype(bool)
     return df[list(FAIR_COLUMNS)]
 
 
-def _atomic_write(text: str, path: Path) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and a rename, so
-    that a reader or an interrupted writer never sees a partial file (mode 0666 less the umask)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _write(runs: pd.DataFrame, out: Path) -> None:
+def _order(name: str, runs: pd.DataFrame) -> pd.DataFrame:
     order = {k: i for i, k in enumerate(OBJECTIVES)}
     runs = runs.assign(_o=runs["objective"].map(order), _c=runs["controller"].map(STUDY_CONTROLLERS.index),
                        _p=runs["optimizer"].map(STUDY_OPTIMIZERS.index))
-    runs = runs.sort_values(["_o", "_c", "_p", "replicate"]).drop(columns=["_o", "_c", "_p"])
-    _atomic_write(runs[list(FAIR_COLUMNS)].to_csv(index=False, lineterminator="\n"), out / FAIR_FILE)
+    return runs.sort_values(["_o", "_c", "_p", "replicate"]).drop(columns=["_o", "_c", "_p"])[list(FAIR_COLUMNS)]
+
+
+def fair_store(out):
+    """The :class:`~tsompc.runner.Store` of a fair study in ``out`` (``fair_study.csv``, its journal)."""
+    from .runner import Store
+
+    return Store(out, tables={"runs": FAIR_FILE}, columns={"runs": FAIR_COLUMNS}, key=tuple(_KEY),
+                 read=lambda name, path: load_fair(path), order=_order, provenance=FAIR_PROVENANCE)
+
+
+def _fair_tables(row: dict) -> dict:
+    return {"runs": pd.DataFrame([row], columns=list(FAIR_COLUMNS))}
 
 
 def run_fair(out, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_CONTROLLERS, objectives=OBJECTIVES,
              seeds: int = 30, protocol: Protocol = FAIR_PROTOCOL, n_agents: int | None = None,
              n_iter: int | None = None, budget: int | None = None, jobs: int = 1, progress: bool = False,
-             argv=None) -> pd.DataFrame:
+             argv=None, backend: str = "loky", scheduler: str | None = None) -> pd.DataFrame:
     """Run (or finish) the fair study into ``out``: every missing run of the design, in parallel.
 
-    Resumable: rows already in ``out/fair_study.csv`` are kept and not recomputed; the file is
-    rewritten atomically after every finished run, so an interrupted study loses at most the
-    runs under way. ``out/fair_study_provenance.json`` records the protocol, boxes, seed rule,
-    versions and platform, with one session per invocation.
+    Resumable and safe under concurrent writers (:mod:`tsompc.runner`): runs already stored in
+    ``out`` are kept and not recomputed; every finished run is recorded at once and merged into
+    ``out/fair_study.csv``, so an interrupted study loses at most the runs under way.
+    ``out/fair_study_provenance.json`` records the protocol, boxes, seed rule, versions and platform,
+    with one session per invocation.  ``jobs`` (-1 all cores), ``backend`` (loky, threading, dask)
+    and ``scheduler`` (a dask scheduler address) choose the engine.
     """
-    from joblib import Parallel, delayed
+    import functools
 
-    from .cli import git_commit
-    from .reproducibility import platform_record
+    from .runner import check_engine, installed_distributions, run_units
+    from .study import _distinct, _session
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out must be a directory; got the file {out}")
-    for name, values, allowed in (("optimizers", optimizers, STUDY_OPTIMIZERS),
-                                  ("controllers", controllers, STUDY_CONTROLLERS),
-                                  ("objectives", objectives, OBJECTIVES)):
-        values = list(values)
-        if not values or len(set(values)) != len(values):
-            raise ValueError(f"{name} must be distinct names of {', '.join(allowed)}; got {values}")
-        for v in values:
-            _choice(name[:-1], v, allowed)
+    optimizers = _distinct("optimizers", optimizers, STUDY_OPTIMIZERS)
+    controllers = _distinct("controllers", controllers, STUDY_CONTROLLERS)
+    objectives = _distinct("objectives", objectives, OBJECTIVES)
     seeds = positive_int("seeds", seeds)
-    jobs = positive_int("jobs", jobs)
-    out.mkdir(parents=True, exist_ok=True)
+    jobs = check_engine(backend, jobs, scheduler)
     n_agents = protocol.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
     n_iter = protocol.n_iter if n_iter is None else positive_int("n_iter", n_iter)
     budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
-    prov_path = out / FAIR_PROVENANCE
-    previous = json.loads(prov_path.read_text()) if prov_path.exists() else None
-    setting = {"config_id": config_id(protocol), "n_agents": n_agents, "n_iter": n_iter, "budget": budget,
-               "boxes": FAIR_BOXES}
-    if previous and {k: previous.get(k) for k in setting} != json.loads(json.dumps(setting)):
-        raise ValueError(f"{out} holds a fair study of another setting ({ {k: previous.get(k) for k in setting} }); "
+    if budget > n_agents * n_iter:
+        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
+    store = fair_store(out)
+    previous = store.read_provenance()
+    setting = json.loads(json.dumps({"config_id": config_id(protocol), "n_agents": n_agents, "n_iter": n_iter,
+                                     "budget": budget, "boxes": FAIR_BOXES}))
+    if previous and {k: previous.get(k) for k in setting} != setting:
+        raise ValueError(f"{store.out} holds a fair study of another setting ({ {k: previous.get(k) for k in setting} }); "
                          "use another --out")
-    done = load_fair(out / FAIR_FILE) if (out / FAIR_FILE).exists() else pd.DataFrame(columns=list(FAIR_COLUMNS))
-    have = set(map(tuple, done[_KEY].astype({"replicate": int}).to_numpy().tolist())) if len(done) else set()
-    todo = [(o, c, k, r) for k in objectives for c in controllers for o in optimizers for r in range(seeds)
-            if (o, c, k, r) not in have]
-    git = git_commit()
-    t0 = time.perf_counter()
-    rows = [] if done.empty else [done]
-    completed = False
-    try:
-        tasks = (delayed(run_one)(o, c, k, r, protocol=protocol, n_agents=n_agents, n_iter=n_iter, budget=budget)
-                 for o, c, k, r in todo)
-        results = Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks) if jobs > 1 else \
-            (run_one(o, c, k, r, protocol=protocol, n_agents=n_agents, n_iter=n_iter, budget=budget)
-             for o, c, k, r in todo)
-        bar = None
-        if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=len(todo), desc="fair study", unit="run", file=sys.stderr)
-        for row in results:
-            rows.append(pd.DataFrame([row]))
-            _write(pd.concat(rows, ignore_index=True), out)
-            if bar is not None:
-                bar.update(1)
-        if bar is not None:
-            bar.close()
-        completed = True
-    finally:
-        runs = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(FAIR_COLUMNS))
-        session = {"command": list(sys.argv if argv is None else argv), "git": git, "jobs": jobs,
-                   "elapsed_s": round(time.perf_counter() - t0, 3), "runs_total_after": int(len(runs)),
-                   "completed": completed, "platform": platform_record(),
-                   "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-        sessions = list(previous.get("sessions", [])) if previous else []
-        record = {**json.loads(json.dumps(setting)), "tsompc_version": __version__, "protocol": protocol.to_dict(),
-                  "root_seed": protocol.root_seed, "objectives": list(OBJECTIVES),
-                  "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in "
-                               "STUDY_CONTROLLERS, replicate, 3, index in OBJECTIVES)).generate_state(1, uint32)[0]",
-                  "bound_rule": f"a run hits a bound when a searched coordinate ends within {BOUND_MARGIN:.0%} of "
-                                "its box's width of a bound; a cell is box-bound when half its runs or more do",
-                  "files": [FAIR_FILE], "sessions": sessions + [session],
-                  "elapsed_s_total": round(sum(s["elapsed_s"] for s in sessions + [session]), 3)}
-        if rows:
-            _atomic_write(json.dumps(record, indent=2, sort_keys=True) + "\n", prov_path)
-    return load_fair(out / FAIR_FILE) if (out / FAIR_FILE).exists() else runs
+
+    def describe(previous, frames):
+        return {**setting, "tsompc_version": __version__, "protocol": protocol.to_dict(),
+                "root_seed": protocol.root_seed, "objectives": list(OBJECTIVES),
+                "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in "
+                             "STUDY_CONTROLLERS, replicate, 3, index in OBJECTIVES)).generate_state(1, uint32)[0]",
+                "bound_rule": f"a run hits a bound when a searched coordinate ends within {BOUND_MARGIN:.0%} of "
+                              "its box's width of a bound; a cell is box-bound when half its runs or more do",
+                "versions": installed_distributions(), "files": [FAIR_FILE]}
+
+    keys = [(o, c, k, r) for k in objectives for c in controllers for o in optimizers for r in range(seeds)]
+    fn = functools.partial(run_one, protocol=protocol, n_agents=n_agents, n_iter=n_iter, budget=budget)
+    frames = run_units(store, fn, keys, split=_fair_tables, describe=describe, session=_session(argv), jobs=jobs,
+                       backend=backend, scheduler=scheduler, progress=progress, desc="fair study")
+    return frames["runs"]

@@ -24,9 +24,6 @@ reads off the least effort at which each family reaches a given FoD.
 
 from __future__ import annotations
 
-import json
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +32,7 @@ import pandas as pd
 from . import __version__
 from ._validation import positive_int
 from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, closed_loop, config_id, demerit
-from .fair import FAIR_BOXES, FAIR_PROTOCOL, _atomic_write, designs, evaluate
+from .fair import FAIR_BOXES, FAIR_PROTOCOL, designs, evaluate
 from .study import STUDY_CONTROLLERS, _choice
 from .trajectories import step
 
@@ -160,62 +157,60 @@ def run_front(controller: str, seed: int, *, pop_size: int = 40, n_gen: int = 40
 
 
 def load_fronts(path) -> pd.DataFrame:
-    path = Path(path)
-    try:
-        df = pd.read_csv(path)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise ValueError(f"{path}: not a readable fronts CSV ({exc})") from None
-    missing = [c for c in FRONT_COLUMNS if c not in df.columns]
-    if missing:
-        raise ValueError(f"{path}: not a fronts CSV; missing columns {missing}")
-    return df[list(FRONT_COLUMNS)]
+    """A fronts CSV; ValueError naming the file if it is unreadable, lacks a column or has an incomplete row."""
+    from .runner import read_csv
+
+    return read_csv(path, FRONT_COLUMNS, complete=("controller", "seed", "point", "pop_size", "n_gen"),
+                    what="fronts")[list(FRONT_COLUMNS)]
+
+
+def fronts_store(out):
+    """The :class:`~tsompc.runner.Store` of the fronts in ``out`` (``fronts.csv``, its journal)."""
+    from .runner import Store
+
+    return Store(out, tables={"fronts": FRONTS_FILE}, columns={"fronts": FRONT_COLUMNS}, key=("controller", "seed"),
+                 read=lambda name, path: load_fronts(path),
+                 order=lambda name, df: df.sort_values(["controller", "seed", "point"]), provenance=FRONTS_PROVENANCE)
+
+
+def _front_tables(front: pd.DataFrame) -> dict:
+    return {"fronts": front}
 
 
 def run_fronts(out, *, controllers=STUDY_CONTROLLERS, seeds: int = 10, pop_size: int = 40, n_gen: int = 40,
-               jobs: int = 1, protocol=FAIR_PROTOCOL, argv=None) -> pd.DataFrame:
-    """Every missing front (controller, seed) into ``out/fronts.csv``, atomically after each; resumable."""
-    from joblib import Parallel, delayed
+               jobs: int = 1, protocol=FAIR_PROTOCOL, argv=None, backend: str = "loky",
+               scheduler: str | None = None) -> pd.DataFrame:
+    """Every missing front (controller, seed) into ``out/fronts.csv``; resumable, safe under concurrent
+    writers (:mod:`tsompc.runner`: one record per finished front, merged into the CSV)."""
+    import functools
 
-    from .cli import git_commit
-    from .reproducibility import platform_record
+    from .runner import check_engine, installed_distributions, run_units
+    from .study import _distinct, _session
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out must be a directory; got the file {out}")
-    controllers = [_choice("controller", c, STUDY_CONTROLLERS) for c in controllers]
-    if len(set(controllers)) != len(controllers):
-        raise ValueError(f"controllers must be distinct; got {controllers}")
-    seeds, jobs = positive_int("seeds", seeds), positive_int("jobs", jobs)
-    out.mkdir(parents=True, exist_ok=True)
-    path, prov = out / FRONTS_FILE, out / FRONTS_PROVENANCE
-    done = load_fronts(path) if path.exists() else pd.DataFrame(columns=list(FRONT_COLUMNS))
+    controllers = _distinct("controllers", controllers, STUDY_CONTROLLERS)
+    seeds = positive_int("seeds", seeds)
+    pop_size = positive_int("pop_size", pop_size, minimum=4)
+    n_gen = positive_int("n_gen", n_gen)
+    jobs = check_engine(backend, jobs, scheduler)
+    store = fronts_store(out)
+    done = store.merge()["fronts"]
     if len(done) and (set(done["pop_size"]) != {pop_size} or set(done["n_gen"]) != {n_gen}):
-        raise ValueError(f"{path} holds fronts of another pop_size/n_gen; use another --out")
-    have = set(zip(done["controller"], done["seed"].astype(int))) if len(done) else set()
-    todo = [(c, s) for c in controllers for s in range(seeds) if (c, s) not in have]
-    previous = json.loads(prov.read_text()) if prov.exists() else None
-    git, t0, parts = git_commit(), time.perf_counter(), ([done] if len(done) else [])
-    tasks = (delayed(run_front)(c, s, pop_size=pop_size, n_gen=n_gen, protocol=protocol) for c, s in todo)
-    try:
-        for front in Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks):
-            parts.append(front)
-            frame = pd.concat(parts, ignore_index=True).sort_values(["controller", "seed", "point"])
-            _atomic_write(frame.to_csv(index=False, lineterminator="\n"), path)
-    finally:
-        session = {"command": list(sys.argv if argv is None else argv), "git": git, "jobs": jobs,
-                   "elapsed_s": round(time.perf_counter() - t0, 3), "platform": platform_record(),
-                   "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-        sessions = list(previous.get("sessions", [])) if previous else []
-        record = {"tsompc_version": __version__, "config_id": config_id(protocol), "protocol": protocol.to_dict(),
-                  "boxes": FAIR_BOXES, "objectives": list(OBJECTIVES), "c_bisection": [C_LOW, C_TOL],
-                  "algorithm": "pymoo NSGA2(pop_size), termination ('n_gen', n_gen), constraint: nominal step settles",
-                  "pop_size": pop_size, "n_gen": n_gen,
-                  "seed_rule": "SeedSequence(root_seed, spawn_key=(4, index in STUDY_CONTROLLERS, seed))"
-                               ".generate_state(1, uint32)[0]",
-                  "files": [FRONTS_FILE], "sessions": sessions + [session]}
-        if parts:
-            _atomic_write(json.dumps(record, indent=2, sort_keys=True) + "\n", prov)
-    return load_fronts(path)
+        raise ValueError(f"{store.out / FRONTS_FILE} holds fronts of another pop_size/n_gen; use another --out")
+
+    def describe(previous, frames):
+        return {"tsompc_version": __version__, "config_id": config_id(protocol), "protocol": protocol.to_dict(),
+                "boxes": FAIR_BOXES, "objectives": list(OBJECTIVES), "c_bisection": [C_LOW, C_TOL],
+                "algorithm": "pymoo NSGA2(pop_size), termination ('n_gen', n_gen), constraint: nominal step settles",
+                "pop_size": pop_size, "n_gen": n_gen,
+                "seed_rule": "SeedSequence(root_seed, spawn_key=(4, index in STUDY_CONTROLLERS, seed))"
+                             ".generate_state(1, uint32)[0]",
+                "versions": installed_distributions(), "files": [FRONTS_FILE]}
+
+    keys = [(c, s) for c in controllers for s in range(seeds)]
+    fn = functools.partial(run_front, pop_size=pop_size, n_gen=n_gen, protocol=protocol)
+    frames = run_units(store, fn, keys, split=_front_tables, describe=describe, session=_session(argv), jobs=jobs,
+                       backend=backend, scheduler=scheduler, desc="fronts")
+    return frames["fronts"]
 
 
 def hypervolumes(fronts: pd.DataFrame) -> pd.DataFrame:

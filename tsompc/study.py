@@ -62,10 +62,9 @@ resumes: curve rows without their run are dropped and runs without curve rows re
 
 from __future__ import annotations
 
+import contextlib
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -75,6 +74,7 @@ from scipy import stats
 
 from . import __version__
 from ._validation import positive_int
+from .names import ORIENTATIONS, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
 
 __all__ = [
     "STUDY_OPTIMIZERS", "STUDY_CONTROLLERS", "RUN_COLUMNS", "CURVE_COLUMNS", "run_seed", "capped_best",
@@ -84,19 +84,12 @@ __all__ = [
     "R_MIN", "search_box",
 ]
 
-#: The optimizers of the study: the paper's five and the three baselines, in this order (seeds depend on it).
-STUDY_OPTIMIZERS = ("tso", "gwo", "hho", "mo", "sbo", "random", "de", "cmaes")
-#: The controllers of the study (seeds depend on the order).
-STUDY_CONTROLLERS = ("ctc", "mpc")
 #: Columns of a run row (one line of ``study.csv``).
 RUN_COLUMNS = ("optimizer", "controller", "replicate", "seed", "budget", "fod", "success", "nfev",
                "p1", "p2", "p3", "p4", "fod_full", "nfev_full", "nit_full", "config_id", "tsompc_version")
 #: Columns of a convergence row (one line of ``study_convergence.csv``).
 CURVE_COLUMNS = ("optimizer", "controller", "replicate", "n_evals", "best_fod")
 _KEY = ["optimizer", "controller", "replicate"]
-#: Search spaces seen by the optimizer (see the module docstring): the paper's box, the box mirrored,
-#: and the box on a log10 scale.
-ORIENTATIONS = ("plain", "mirrored", "log")
 #: Lower end of a log-scaled parameter whose box starts at 0 (the MPC's R1, R2: the paper's bound
 #: R = 0 has no logarithm).  1e-6 is far below the R at which the corner design's FoD stops changing
 #: (R = 1e-3 gives 0.06, R = 0 gives 0.07).
@@ -372,19 +365,6 @@ def check_rerun_row(row: dict, runs: pd.DataFrame, provenance: dict | None) -> s
     return rule
 
 
-def _atomic_csv(df: pd.DataFrame, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            df.to_csv(fh, index=False, lineterminator="\n")
-        os.chmod(tmp, 0o644)                         # mkstemp makes the file private
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _sorted(df: pd.DataFrame) -> pd.DataFrame:
     o = {n: i for i, n in enumerate(STUDY_OPTIMIZERS)}
     c = {n: i for i, n in enumerate(STUDY_CONTROLLERS)}
@@ -392,10 +372,6 @@ def _sorted(df: pd.DataFrame) -> pd.DataFrame:
     extra = [df["n_evals"]] if "n_evals" in df else []
     order = np.lexsort([k.to_numpy() for k in reversed(keys + extra)])
     return df.iloc[order].reset_index(drop=True)
-
-
-def _append(df: pd.DataFrame, new: pd.DataFrame) -> pd.DataFrame:
-    return new.reset_index(drop=True) if df.empty else pd.concat([df, new], ignore_index=True)
 
 
 def _in_step(runs: pd.DataFrame, curves: pd.DataFrame, step: int) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -415,116 +391,146 @@ def _in_step(runs: pd.DataFrame, curves: pd.DataFrame, step: int) -> tuple[pd.Da
 
 
 def load_runs(path) -> pd.DataFrame:
-    """Read a ``study.csv`` or ``study_mirrored.csv`` (one row per run, :data:`RUN_COLUMNS`)."""
-    df = pd.read_csv(path)
-    missing = [c for c in RUN_COLUMNS if c not in df]
-    if missing:
-        raise ValueError(f"{path} is not a study file: it lacks the columns {missing}")
-    return df
+    """Read a ``study.csv`` or ``study_mirrored.csv`` (one row per run, :data:`RUN_COLUMNS`); ValueError
+    naming the file if it is unreadable, lacks a column or has an incomplete (truncated) row."""
+    from .runner import read_csv
+
+    return read_csv(path, RUN_COLUMNS, complete=("optimizer", "controller", "replicate", "seed", "budget",
+                                                 "tsompc_version"), what="study")
+
+
+def study_store(out, orientation: str = "plain"):
+    """The :class:`~tsompc.runner.Store` of a study in ``out``: its runs and curves, their journal."""
+    from .runner import Store
+
+    names = study_files(orientation)
+
+    def read(name, path):
+        if name == "runs":
+            return load_runs(path)
+        from .runner import read_csv
+
+        return read_csv(path, CURVE_COLUMNS, complete=CURVE_COLUMNS, what="study convergence")
+
+    return Store(out, tables={"runs": names["runs"], "curves": names["curves"]},
+                 columns={"runs": _columns(orientation, RUN_COLUMNS), "curves": _columns(orientation, CURVE_COLUMNS)},
+                 key=tuple(_KEY), read=read, order=lambda name, df: _sorted(df), provenance=names["provenance"])
+
+
+def _study_tables(result, orientation: str) -> dict:
+    row, curve = result
+    return {"runs": pd.DataFrame([row], columns=_columns(orientation, RUN_COLUMNS)), "curves": curve}
+
+
+def _distinct(name: str, values, allowed) -> list:
+    values = list(values)
+    for v in values:
+        _choice(name[:-1], v, allowed)
+    if not values or len(set(values)) != len(values):
+        raise ValueError(f"{name} must be distinct names of {', '.join(allowed)}; got {values}")
+    return values
 
 
 def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_CONTROLLERS, seeds: int = 30,
               budget: int | None = None, jobs: int = 1, out=None, progress: bool = False,
-              orientation: str = "plain"):
-    """Run every ``(optimizer, controller, replicate)`` not yet in ``out/study.csv``; return all runs.
+              orientation: str = "plain", backend: str = "loky", scheduler: str | None = None, argv=None):
+    """Run every ``(optimizer, controller, replicate)`` not yet stored in ``out``; return all runs.
 
     Parameters
     ----------
     protocol : Protocol, optional
         Default ``Protocol()``.
     optimizers, controllers : sequence of str, optional
-        Subsets of :data:`STUDY_OPTIMIZERS` and :data:`STUDY_CONTROLLERS` (default all).
+        Distinct names of :data:`STUDY_OPTIMIZERS` and :data:`STUDY_CONTROLLERS` (default all).
     seeds : int, optional
         Replicates per cell, ``0 .. seeds - 1`` (default 30).
     budget : int, optional
         Evaluations per run (default ``n_agents * n_iter``).
-    jobs : int, optional
-        Parallel workers (loky processes), >= 1 (default 1: in this process).
+    jobs, backend, scheduler : optional
+        The engine of :mod:`tsompc.runner`: ``jobs`` workers (-1 all), ``backend`` loky (default),
+        threading or dask, ``scheduler`` a dask scheduler's address (default: a LocalCluster).
     out : path, optional
-        Directory of ``study.csv`` and ``study_convergence.csv``.  Rows already there are kept
-        and not recomputed (they must come from the same protocol and budget); both files are
-        rewritten atomically after every finished run, sorted, so an interrupted study
-        resumes where it stopped and a finished one is byte-identical however it was run.
-        On resuming, curve rows without their run are dropped and runs without curve rows are
-        recomputed (a study stopped between writing the two files).
+        Directory of ``study.csv``, ``study_convergence.csv`` and ``study_provenance.json``
+        (:func:`study_store`).  Runs already there are kept and not recomputed (they must come from
+        the same protocol and budget); every finished run is recorded at once in the directory's
+        journal and merged into the CSV files (sorted, so a finished study is byte-identical
+        however and wherever it was run); concurrent studies on one ``out`` lose nothing.  Without
+        ``out`` the runs are only returned.
     progress : bool, optional
         A tqdm bar of finished runs on stderr.
     orientation : {"plain", "mirrored", "log"}, optional
         The box as the optimizers see it (:func:`run_one`); a ``"mirrored"`` (``"log"``) study is
         written to ``study_mirrored.csv`` and ``study_mirrored_convergence.csv`` (``study_log*``,
         :func:`study_files`), with the column ``orientation``, and can share ``out`` with the plain one.
+    argv : list of str, optional
+        The command recorded in the provenance session (default ``sys.argv``).
 
     Returns
     -------
     runs, curves : DataFrame
         All rows (old and new) of the two files, sorted by controller, optimizer, replicate.
     """
-    from tqdm.auto import tqdm
+    import functools
+    import tempfile
 
     from .experiments import config_id
+    from .runner import check_engine, run_units
 
     protocol = _protocol(protocol)
     budget = _budget(protocol, budget)
-    opts = [_choice("optimizers", o, STUDY_OPTIMIZERS) for o in optimizers]
-    ctrls = [_choice("controllers", c, STUDY_CONTROLLERS) for c in controllers]
-    if not opts or not ctrls:
-        raise ValueError("optimizers and controllers must each name at least one entry")
+    opts = _distinct("optimizers", optimizers, STUDY_OPTIMIZERS)
+    ctrls = _distinct("controllers", controllers, STUDY_CONTROLLERS)
     seeds = positive_int("seeds", seeds)
-    jobs = positive_int("jobs", jobs)
+    jobs = check_engine(backend, jobs, scheduler)
     _choice("orientation", orientation, ORIENTATIONS)
-    names = study_files(orientation)
-    run_cols, curve_cols = _columns(orientation, RUN_COLUMNS), _columns(orientation, CURVE_COLUMNS)
     from .optim import OPTIMIZERS
 
     for o in opts:                                   # fail before the first run, not in the middle
         positive_int("n_agents", protocol.n_agents, minimum=OPTIMIZERS[o].min_agents)
-    runs = pd.DataFrame(columns=run_cols)
-    curves = pd.DataFrame(columns=curve_cols)
-    if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        if (out / names["runs"]).exists():
-            runs = load_runs(out / names["runs"])
-            cid = config_id(protocol)
+    with contextlib.ExitStack() as stack:
+        if out is None:
+            out = stack.enter_context(tempfile.TemporaryDirectory(prefix="tsompc-study-"))
+        store = study_store(out, orientation)
+        cid = config_id(protocol)
+        with store.lock():
+            frames = store._merge_locked()
+            runs, curves = frames["runs"], frames["curves"]
             bad = runs[(runs["config_id"] != cid) | (runs["budget"] != budget)]
             if len(bad):
-                raise ValueError(f"{out / names['runs']} holds runs of another protocol or budget "
+                raise ValueError(f"{store.out / store.tables['runs']} holds runs of another protocol or budget "
                                  f"(config_id {bad['config_id'].iloc[0]}, budget {bad['budget'].iloc[0]}; "
                                  f"this study: {cid}, {budget}); use another --out")
-            if list(runs.columns) != run_cols or (orientation != "plain" and set(runs["orientation"]) - {orientation}):
-                raise ValueError(f"{out / names['runs']} is not a study of orientation {orientation!r}: "
+            if len(runs) and (list(runs.columns) != store.columns["runs"]
+                              or (orientation != "plain" and set(runs["orientation"]) - {orientation})):
+                raise ValueError(f"{store.out / store.tables['runs']} is not a study of orientation {orientation!r}: "
                                  f"its columns or orientations differ")
-            if (out / names["curves"]).exists():
-                curves = pd.read_csv(out / names["curves"])
-            runs, curves = _in_step(runs, curves, protocol.n_agents)
-    done = set(zip(runs["optimizer"], runs["controller"], runs["replicate"].astype(int)))
-    # MPC runs cost several times a CTC run: start them first, to balance the workers
-    tasks = [(o, c, r) for c in sorted(ctrls, key=lambda c: c != "mpc") for o in opts for r in range(seeds)
-             if (o, c, r) not in done]
-    desc = "study" if orientation == "plain" else f"study ({orientation})"
-    bar = tqdm(total=len(tasks), desc=desc, unit="run", file=sys.stderr, disable=not progress)
+            kept = _in_step(runs, curves, protocol.n_agents) if len(runs) else (runs, curves)
+            if len(kept[0]) != len(runs) or len(kept[1]) != len(curves):      # files of an older writer
+                from .runner import atomic_write
 
-    def collect(results):
-        nonlocal runs, curves
-        for row, curve in results:
-            runs = _sorted(_append(runs, pd.DataFrame([row], columns=run_cols)))
-            curves = _sorted(_append(curves, curve))
-            if out is not None:
-                _atomic_csv(runs, out / names["runs"])
-                _atomic_csv(curves, out / names["curves"])
-            bar.update()
+                for name, frame in zip(("curves", "runs"), kept[::-1]):
+                    atomic_write(store.out / store.tables[name], frame.to_csv(index=False, lineterminator="\n"))
+        # MPC runs cost several times a CTC run: start them first, to balance the workers
+        keys = [(o, c, r) for c in sorted(ctrls, key=lambda c: c != "mpc") for o in opts for r in range(seeds)]
 
-    if jobs == 1 or len(tasks) <= 1:
-        collect(run_one(o, c, r, protocol, budget=budget, orientation=orientation) for o, c, r in tasks)
-    else:
-        from joblib import Parallel, delayed
+        def describe(previous, frames):
+            return provenance_record(protocol, budget=budget, runs=frames["runs"], orientation=orientation)
 
-        collect(Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")(
-            delayed(run_one)(o, c, r, protocol, budget=budget, orientation=orientation) for o, c, r in tasks))
-    bar.close()
-    runs = runs.astype({"replicate": int, "seed": np.int64, "budget": int, "nfev": int, "nfev_full": int,
-                        "nit_full": int, "success": bool, "fod": float, "fod_full": float})
-    return runs, curves
+        frames = run_units(store, functools.partial(run_one, protocol=protocol, budget=budget, orientation=orientation),
+                           keys, split=functools.partial(_study_tables, orientation=orientation), describe=describe,
+                           session=_session(argv), jobs=jobs, backend=backend, scheduler=scheduler,
+                           progress=progress, desc="study" if orientation == "plain" else f"study ({orientation})")
+    runs = frames["runs"].astype({"replicate": int, "seed": np.int64, "budget": int, "nfev": int, "nfev_full": int,
+                                  "nit_full": int, "success": bool, "fod": float, "fod_full": float})
+    return runs, frames["curves"]
+
+
+def _session(argv) -> dict:
+    """The fields of a provenance session known before it runs: command, git, platform."""
+    from .cli import git_commit
+    from .reproducibility import platform_record
+
+    return {"command": list(sys.argv if argv is None else argv), "git": git_commit(), "platform": platform_record()}
 
 
 # ------------------------------------------------------------------------------------------
@@ -852,31 +858,18 @@ def curve_bands(curves: pd.DataFrame, lower: float = 0.25, upper: float = 0.75) 
     return pd.DataFrame(rows)
 
 
-def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controllers, argv, jobs: int,
-                      elapsed: float, git: dict, previous: dict | None = None, n_runs: int = 0,
-                      orientation: str = "plain", completed: bool = True) -> dict:
-    """The ``study_provenance.json`` record: versions, git, protocol, budget, seed rule, sessions.
+def provenance_record(protocol, *, budget: int, runs: pd.DataFrame, orientation: str = "plain") -> dict:
+    """The fields of ``study_provenance.json`` that describe the study and what its files hold.
 
-    ``seeds``, ``optimizers`` and ``controllers`` should describe the stored runs (the command
-    line derives them from the file).  ``previous`` is the record found in the output directory;
-    its ``sessions`` (one per invocation: command, git, jobs, elapsed, runs done, ``completed``
-    False for an interrupted one) are kept and this one appended.
-    A ``"mirrored"`` study's record (``study_mirrored_provenance.json``) also states the
-    orientation and its rule; the plain record is unchanged.
+    ``optimizers``, ``controllers`` and ``seeds`` are those of the stored ``runs``, not of the
+    last command (kept in its session, which :func:`tsompc.runner.run_units` adds with the others).
+    A ``"mirrored"`` (``"log"``) study's record also states the orientation and its rule.
     """
-    import numba
-    import scipy
-
     from .experiments import config_id
+    from .runner import installed_distributions
 
-    from .reproducibility import platform_record
-
-    session = {"command": list(argv), "git": git, "jobs": int(jobs), "elapsed_s": round(float(elapsed), 3),
-               "platform": platform_record(),
-               "runs_total_after": int(n_runs), "completed": bool(completed),
-               "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-    sessions = list(previous.get("sessions", [])) if previous else []
     names = study_files(orientation)
+    held = (set(runs["optimizer"]), set(runs["controller"]))
     rules = {"mirrored": "the optimizer proposes y in [lb, ub]; the design simulated and reported (p1..p4) "
                          "is x = clip(lb + ub - y, lb, ub)",
              "log": f"the optimizer proposes y in [log10 max(lb, R_MIN), log10 ub] with R_MIN = {R_MIN}; the design "
@@ -896,18 +889,19 @@ def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controll
                        "evaluations in evaluation order (n_agents x n_iter of the paper's setting)",
         "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in STUDY_CONTROLLERS, "
                      "replicate)).generate_state(1, uint32)[0]",
-        "optimizers": list(optimizers), "controllers": list(controllers), "seeds": int(seeds),
+        "optimizers": [o for o in STUDY_OPTIMIZERS if o in held[0]],
+        "controllers": [c for c in STUDY_CONTROLLERS if c in held[1]],
+        "seeds": int(runs["replicate"].max()) + 1 if len(runs) else 0,
         "python": sys.version.split()[0],
-        "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-                     "pandas": pd.__version__},
+        "versions": installed_distributions(),
         "files": [names["runs"], names["curves"]],
-        "sessions": sessions + [session],
-        "elapsed_s_total": round(sum(s["elapsed_s"] for s in sessions + [session]), 3),
     }
     return {**record, **extra}
 
 
 def read_provenance(out, orientation: str = "plain") -> dict | None:
     """The ``study_provenance.json`` (``study_mirrored_provenance.json``) in ``out``, or None."""
+    from .runner import read_json
+
     path = Path(out) / study_files(orientation)["provenance"]
-    return json.loads(path.read_text()) if path.exists() else None
+    return read_json(path) if path.exists() else None

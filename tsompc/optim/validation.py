@@ -273,9 +273,14 @@ def _one(name, function, seed, d, n_agents, n_iter, shift_seed=None, options=Non
     return name, function, seed, res
 
 
+def _indexed(i, *job):
+    return i, _one(*job)
+
+
 def run_benchmarks(optimizers=None, functions=None, seeds=range(10), d: int = 30, n_agents: int = 30,
                    n_iter: int = 500, seeds_for: dict | None = None, n_jobs: int = 1,
-                   shift_seed: int | None = None, options_for: dict | None = None) -> Runs:
+                   shift_seed: int | None = None, options_for: dict | None = None, backend: str = "loky",
+                   scheduler: str | None = None) -> Runs:
     """Run every optimizer on every function for every seed.
 
     Parameters
@@ -291,9 +296,9 @@ def run_benchmarks(optimizers=None, functions=None, seeds=range(10), d: int = 30
     seeds_for : dict, optional
         ``name -> seeds`` overriding ``seeds`` for some optimizers (e.g. fewer for
         the slow ``cmaes``).
-    n_jobs : int, optional
-        Parallel processes (joblib); 1 runs in this process. The results do not
-        depend on it.
+    n_jobs, backend, scheduler : optional
+        The engine of :mod:`tsompc.runner` (workers, -1 all; loky, threading or dask; a dask
+        scheduler's address); 1 job runs in this process. The results do not depend on them.
     shift_seed : int, optional
         If given, every function is shifted by ``Benchmark.random_shift(d, shift_seed)``
         (its minimum moved away from the origin).
@@ -306,16 +311,14 @@ def run_benchmarks(optimizers=None, functions=None, seeds=range(10), d: int = 30
     options_for = dict(options_for or {})
     jobs = [(name, fn, int(s), d, n_agents, n_iter, shift_seed, options_for.get(name))
             for name in optimizers for fn in functions for s in seeds_for.get(name, seeds)]
-    if n_jobs == 1:
-        out = [_one(*job) for job in jobs]
-    else:
-        from joblib import Parallel, delayed
-        # longest jobs first, so that the processes finish together; results keep the job order
-        order = sorted(range(len(jobs)), key=lambda i: -_COST.get(jobs[i][0], 1.0))
-        done = Parallel(n_jobs=n_jobs)(delayed(_one)(*jobs[i]) for i in order)
-        out = [None] * len(jobs)
-        for i, result in zip(order, done):
-            out[i] = result
+    from ..runner import execute
+
+    # longest jobs first, so that the workers finish together; results keep the job order
+    order = sorted(range(len(jobs)), key=lambda i: -_COST.get(jobs[i][0], 1.0))
+    out = [None] * len(jobs)
+    for _, (i, result) in execute(_indexed, [(i, *jobs[i]) for i in order], jobs=n_jobs, backend=backend,
+                                  scheduler=scheduler):
+        out[i] = result
     rows, hist, nfev = [], {}, {}
     for name, fn, seed, res in out:
         rows.append(dict(optimizer=name, function=fn, seed=seed, f=res.f, n_evals=res.n_evals, nit=res.nit))
@@ -531,13 +534,15 @@ def check_rerun_row(result, key, runs: pd.DataFrame, history: pd.DataFrame | Non
 
 def run_validation(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5, shift_seed: int = 2022,
                    d: int = 30, n_agents: int = 30, n_iter: int = 500, n_jobs: int = 1,
-                   history_every: int = 5, progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+                   history_every: int = 5, progress: bool = False, backend: str = "loky",
+                   scheduler: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run the chapter's validation (:func:`validation_plan`) and return ``(runs, history)``.
 
     ``runs`` has the :data:`RUN_COLUMNS`, in the plan's order; ``history`` the
     :data:`HISTORY_COLUMNS` for the ``origin`` runs at :func:`history_iterations` ``(n_iter,
-    history_every)`` (the convergence figure). The results do not depend on ``n_jobs`` (loky
-    processes, longest runs first); ``progress`` shows a tqdm bar on stderr.
+    history_every)`` (the convergence figure). The results do not depend on the engine (``n_jobs``
+    workers, -1 all, longest runs first, on ``backend`` loky, threading or dask at ``scheduler``:
+    :mod:`tsompc.runner`); ``progress`` shows a tqdm bar on stderr.
     """
     from tqdm.auto import tqdm
 
@@ -545,7 +550,9 @@ def run_validation(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5
     d = positive_int("d", d, minimum=2)                   # CMA-ES (pycma) needs d >= 2
     n_agents = positive_int("n_agents", n_agents, minimum=max(c.min_agents for c in OPTIMIZERS.values()))
     n_iter = positive_int("n_iter", n_iter)
-    n_jobs = positive_int("n_jobs", n_jobs)
+    from ..runner import check_engine
+
+    n_jobs = check_engine(backend, n_jobs, scheduler)
     history_every = positive_int("history_every", history_every)
     jobs = [(i, r.optimizer, r.function, r.seed, r.shift_seed, r.sequential, d, n_agents, n_iter)
             for i, r in enumerate(plan.itertuples(index=False))]
@@ -553,13 +560,10 @@ def run_validation(seeds: int = 10, cmaes_seeds: int = 3, shifted_seeds: int = 5
     order = sorted(range(len(jobs)), key=lambda i: -cost[i])
     bar = tqdm(total=len(jobs), desc="validate", unit="run", file=sys.stderr, disable=not progress)
     results = [None] * len(jobs)
-    if n_jobs == 1:
-        done = (_run_row(*jobs[i]) for i in order)
-    else:
-        from joblib import Parallel, delayed
-        done = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(
-            delayed(_run_row)(*jobs[i]) for i in order)
-    for i, res in done:
+    from ..runner import execute
+
+    for _, (i, res) in execute(_run_row, [jobs[i] for i in order], jobs=n_jobs, backend=backend,
+                               scheduler=scheduler):
         results[i] = res
         bar.update()
     bar.close()

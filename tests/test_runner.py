@@ -1,0 +1,268 @@
+"""The experiment spine (tsompc.runner): engines, per-unit records, concurrent writers, interrupts."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from tsompc import runner
+from tsompc.cli import main
+from tsompc.fair import FAIR_FILE, fair_store, load_fair
+
+BOOK_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["--seeds", "1", "--controllers", "ctc", "--n-agents", "4", "--n-iter", "2", "--no-progress"]
+
+
+def _study(out, *extra):
+    return main(["study", "--out", str(out), "--optimizers", "tso", "random", *SMALL, *extra])
+
+
+def _cli(*args) -> subprocess.Popen:
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen([sys.executable, "-m", "tsompc", *map(str, args)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+# --------------------------------------------------------------------------------------
+# engines
+def test_the_rows_are_the_same_serially_on_loky_and_on_a_dask_local_cluster(tmp_path):
+    """The issue's example: a dask LocalCluster gives the rows of loky and of a serial run, byte for byte."""
+    outs = {name: tmp_path / name for name in ("serial", "loky", "dask")}
+    assert _study(outs["serial"]) == 0
+    assert _study(outs["loky"], "--backend", "loky", "--jobs", "2") == 0
+    assert _study(outs["dask"], "--backend", "dask", "--jobs", "2") == 0     # two worker processes
+    for name in ("loky", "dask"):
+        for file in ("study.csv", "study_convergence.csv"):
+            assert (outs[name] / file).read_bytes() == (outs["serial"] / file).read_bytes(), (name, file)
+    session = json.loads((outs["dask"] / "study_provenance.json").read_text())["sessions"][0]
+    assert session["engine"] == {"backend": "dask", "jobs": 2, "scheduler": None}
+    assert session["status"] == "completed" and session["units_done"] == 2
+
+
+def test_a_running_dask_scheduler_is_used_at_its_address(tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert _study(tmp_path / "d", "--backend", "dask", "--scheduler", cluster.scheduler_address) == 0
+    assert _study(tmp_path / "s") == 0
+    assert (tmp_path / "d" / "study.csv").read_bytes() == (tmp_path / "s" / "study.csv").read_bytes()
+
+
+def test_execute_yields_every_key_once_on_every_backend():
+    for backend, jobs in (("loky", 1), ("loky", 2), ("threading", -1)):
+        got = sorted(runner.execute(divmod, [(7, 2), (9, 4), (5, 5)], jobs=jobs, backend=backend))
+        assert got == [((5, 5), (1, 0)), ((7, 2), (3, 1)), ((9, 4), (2, 1))]
+    assert list(runner.execute(divmod, [], jobs=2)) == []
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"backend": "bogus"}, "backend must be one of loky, threading, dask; got 'bogus'"),
+    ({"jobs": 0}, r"jobs must be an integer >= 1, or -1 for all cores; got 0"),
+    ({"jobs": True}, r"jobs must be an integer"),
+    ({"jobs": 1.5}, r"jobs must be an integer"),
+    ({"scheduler": "tcp://h:1"}, "needs backend dask"),
+    ({"backend": "dask", "scheduler": " "}, "scheduler must be a dask scheduler address"),
+])
+def test_a_bad_engine_is_refused_before_anything_runs(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        runner.check_engine(**kwargs)
+    with pytest.raises(ValueError, match=match):
+        list(runner.execute(divmod, [(1, 1)], **kwargs))
+
+
+def test_jobs_minus_one_is_accepted_by_every_long_command(tmp_path):
+    assert _study(tmp_path / "a", "--jobs", "-1") == 0
+    assert len(pd.read_csv(tmp_path / "a" / "study.csv")) == 2
+
+
+# --------------------------------------------------------------------------------------
+# the store: records, merges, concurrent writers
+def test_merging_records_into_a_csv_gives_the_committed_file_byte_for_byte(tmp_path):
+    """The fair study's committed CSV, split into a stored part and one record per run in shuffled
+    order, merges back into the same bytes (the format and order of the store are the CSV's)."""
+    committed = (BOOK_DATA / FAIR_FILE).read_bytes()
+    runs = load_fair(BOOK_DATA / FAIR_FILE)
+    store = fair_store(tmp_path)
+    part = runs.sample(frac=0.6, random_state=1)
+    (tmp_path / FAIR_FILE).write_text(part.to_csv(index=False, lineterminator="\n"))
+    rest = runs.drop(part.index).sample(frac=1.0, random_state=2)
+    for i in range(len(rest)):
+        row = rest.iloc[[i]]
+        store.put(tuple(row[list(store.key)].iloc[0]), {"runs": row})
+    store.put(tuple(rest.iloc[0][list(store.key)]), {"runs": rest.iloc[[0]]})   # a unit computed twice
+    assert len(list(store.journal.glob("*.json"))) == len(rest) + 1
+    merged = store.merge()["runs"]
+    assert (tmp_path / FAIR_FILE).read_bytes() == committed
+    assert len(merged) == len(runs) and not store.journal.exists()
+    assert store.done() == set(map(tuple, runs[list(store.key)].to_numpy(dtype=object).tolist()))
+
+
+def test_a_damaged_record_or_provenance_is_reported_with_its_file(tmp_path):
+    store = fair_store(tmp_path)
+    store.journal.mkdir()
+    (store.journal / "x.json").write_text('{"key": [')
+    with pytest.raises(ValueError, match=r"x\.json: a damaged record"):
+        store.merge()
+    (store.journal / "x.json").unlink()
+    (tmp_path / store.provenance).write_text("{not json")
+    with pytest.raises(ValueError, match=r"fair_study_provenance\.json: not a readable JSON file"):
+        store.read_provenance()
+
+
+def test_a_truncated_csv_is_reported_with_its_file_and_line(tmp_path):
+    assert _study(tmp_path) == 0
+    path = tmp_path / "study.csv"
+    text = path.read_text()
+    path.write_text(text[: text.rindex(",", 0, len(text) - 40)])           # cut inside the last row
+    with pytest.raises(ValueError, match=r"study\.csv: line 3 is incomplete"):
+        from tsompc.study import load_runs
+        load_runs(path)
+    assert _study(tmp_path) == 2
+
+
+def test_two_studies_at_once_on_one_directory_keep_every_row_and_both_sessions(tmp_path):
+    """The issue's case: two processes with different optimizers write to one --out at the same time."""
+    args = ["study", "--out", tmp_path, "--seeds", "3", "--controllers", "ctc", "--n-agents", "6", "--n-iter", "3",
+            "--no-progress"]
+    a = _cli(*args, "--optimizers", "tso", "gwo")
+    b = _cli(*args, "--optimizers", "random", "sbo")
+    for p in (a, b):
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    runs = pd.read_csv(tmp_path / "study.csv")
+    assert runs.groupby("optimizer").size().to_dict() == {"gwo": 3, "random": 3, "sbo": 3, "tso": 3}
+    curves = pd.read_csv(tmp_path / "study_convergence.csv")
+    assert set(map(tuple, curves[["optimizer", "replicate"]].drop_duplicates().to_numpy().tolist())) == \
+        set(map(tuple, runs[["optimizer", "replicate"]].to_numpy().tolist()))
+    record = json.loads((tmp_path / "study_provenance.json").read_text())
+    assert sorted(s["units_done"] for s in record["sessions"]) == [6, 6]
+    assert {s["status"] for s in record["sessions"]} == {"completed"}
+    assert record["optimizers"] == ["tso", "gwo", "sbo", "random"] and not (tmp_path / ".study.records").exists()
+    alone = tmp_path / "alone"
+    assert main(["study", "--out", str(alone), *[str(x) for x in args[3:]],
+                 "--optimizers", "tso", "gwo", "random", "sbo"]) == 0
+    assert (alone / "study.csv").read_bytes() == (tmp_path / "study.csv").read_bytes()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_a_killed_study_resumes_and_loses_only_the_runs_under_way(tmp_path, sig):
+    """SIGINT: the session is closed as interrupted (exit 130); SIGKILL: it stays "running". Either
+    way the records of the finished runs are kept and the next run completes the same files."""
+    args = ["study", "--out", tmp_path / "k", "--seeds", "4", "--optimizers", "tso", "--controllers", "ctc",
+            "--n-agents", "30", "--n-iter", "8", "--no-progress"]
+    p = _cli(*args)
+    journal, csv = tmp_path / "k" / ".study.records", tmp_path / "k" / "study.csv"
+    deadline = time.monotonic() + 120
+    while not (journal.is_dir() and any(journal.glob("*.json"))) and time.monotonic() < deadline:
+        assert p.poll() is None, p.communicate()
+        time.sleep(0.05)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
+    record = json.loads((tmp_path / "k" / "study_provenance.json").read_text())
+    assert record["sessions"][0]["status"] == ("interrupted" if sig == signal.SIGINT else "running")
+    if sig == signal.SIGINT:
+        assert csv.exists() and len(pd.read_csv(csv)) >= 1          # merged on the way out
+    assert main([str(a) for a in args]) == 0
+    assert main(["study", "--out", str(tmp_path / "whole"), *[str(a) for a in args[3:]]]) == 0
+    assert csv.read_bytes() == (tmp_path / "whole" / "study.csv").read_bytes()
+    sessions = json.loads((tmp_path / "k" / "study_provenance.json").read_text())["sessions"]
+    assert len(sessions) == 2 and sessions[1]["status"] == "completed" and sessions[1]["units_done"] < 4
+
+
+def test_a_failing_unit_ends_its_session_as_failed_not_interrupted(tmp_path, monkeypatch, capsys):
+    import tsompc.study as study
+
+    def broken(*args, **kwargs):
+        raise ValueError("a unit that cannot run")
+
+    monkeypatch.setattr(study, "run_one", broken)
+    assert _study(tmp_path) == 2
+    assert "a unit that cannot run" in capsys.readouterr().err
+    session = json.loads((tmp_path / "study_provenance.json").read_text())["sessions"][0]
+    assert session["status"] == "failed" and "a unit that cannot run" in session["error"]
+
+
+# --------------------------------------------------------------------------------------
+# reproduce: checked first, written atomically
+def test_reproduce_refuses_a_file_or_unwritable_out_before_computing(tmp_path, capsys):
+    (tmp_path / "f").write_text("x")
+    t0 = time.perf_counter()
+    assert main(["reproduce", "--out", str(tmp_path / "f"), "--no-progress"]) == 2
+    assert main(["reproduce", "--out", str(tmp_path / "f" / "sub"), "--no-progress"]) == 2
+    assert time.perf_counter() - t0 < 30              # nothing was computed (the full run takes minutes)
+    err = capsys.readouterr().err
+    assert "--out must be a directory" in err and "is not a writable directory" in err
+
+
+def test_an_interrupted_write_leaves_no_provenance_vouching_for_the_files(tmp_path, monkeypatch):
+    from tsompc.cli import write_results
+
+    tables = {"a": pd.DataFrame({"x": [1.0, 2.0]}), "b": pd.DataFrame({"y": [3]})}
+    write_results(tables, tmp_path, {"what": "first"})
+    record = json.loads((tmp_path / "provenance.json").read_text())
+    import hashlib
+    assert record["sha256"]["a.csv"] == hashlib.sha256((tmp_path / "a.csv").read_bytes()).hexdigest()
+    original, calls = runner.atomic_write, []
+
+    def dies_on_the_second(path, data):
+        calls.append(path)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        original(path, data)
+
+    monkeypatch.setattr(runner, "atomic_write", dies_on_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        write_results({"a": pd.DataFrame({"x": [5.0]}), "b": pd.DataFrame({"y": [6]})}, tmp_path, {"what": "second"})
+    assert not (tmp_path / "provenance.json").exists()
+    assert pd.read_csv(tmp_path / "a.csv")["x"].tolist() == [5.0]          # whole, never half-written
+    assert pd.read_csv(tmp_path / "b.csv")["y"].tolist() == [3]
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+# --------------------------------------------------------------------------------------
+# packaging
+def test_version_names_the_commit():
+    p = subprocess.run([sys.executable, "-m", "tsompc", "--version"], capture_output=True, text=True, timeout=60,
+                       cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 0, p.stderr
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    import tsompc
+    assert p.stdout.startswith(f"tsompc {tsompc.__version__} (commit {head}")
+    assert f"+g{head[:9]}" in tsompc.__version__
+
+
+def test_help_is_plain_text_with_examples_and_imports_no_numerical_stack():
+    code = ("import sys, contextlib, io\n"
+            "from tsompc.cli import main\n"
+            "buf = io.StringIO()\n"
+            "with contextlib.redirect_stdout(buf):\n"
+            "    for args in (['--help'], ['study', '--help'], ['reproduce', '--help']):\n"
+            "        try:\n"
+            "            main(args)\n"
+            "        except SystemExit:\n"
+            "            pass\n"
+            "print(buf.getvalue())\n"
+            "print('LOADED', sorted(m for m in ('numpy', 'numba', 'cvxpy', 'pandas', 'scipy') if m in sys.modules))\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().endswith("LOADED []")
+    assert "``" not in p.stdout and ":func:" not in p.stdout and ":mod:" not in p.stdout
+    assert p.stdout.count("examples:") >= 2 and "--backend dask" in p.stdout and "--scheduler" in p.stdout
+
+
+def test_provenance_lists_every_installed_distribution():
+    found = runner.installed_distributions()
+    assert {"numpy", "pandas", "cvxpy", "joblib", "dask", "distributed", "tsompc"} <= {k.lower() for k in found}
+    import numpy as np
+    assert found.get("numpy") == np.__version__

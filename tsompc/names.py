@@ -1,0 +1,17 @@
+"""The names that commands, files and seeds use, in one place and without imports.
+
+Seeds depend on the order of :data:`STUDY_OPTIMIZERS` and :data:`STUDY_CONTROLLERS` (a run's spawn
+key holds their positions): append, never reorder.  The command line reads these names without
+importing the numerical stack, so ``python -m tsompc --help`` stays fast.
+"""
+
+#: The optimizers of the studies: the paper's five and the three baselines, in this order.
+STUDY_OPTIMIZERS = ("tso", "gwo", "hho", "mo", "sbo", "random", "de", "cmaes")
+#: The controllers of the studies.
+STUDY_CONTROLLERS = ("ctc", "mpc")
+#: Search spaces seen by the optimizer in the factorial study (:mod:`tsompc.study`).
+ORIENTATIONS = ("plain", "mirrored", "log")
+#: The tuning objectives of the fair study (:mod:`tsompc.fair`): Eq 9 as printed, and Eq 10's ITAE.
+FAIR_OBJECTIVES = ("fod", "itae")
+#: joblib backends of the long commands (:mod:`tsompc.runner`).
+BACKENDS = ("loky", "threading", "dask")

@@ -1,0 +1,474 @@
+"""One runner for every long computation: work units, a parallel engine, results that survive.
+
+A study is a set of **work units**, each named by its key (a factorial run is
+``(optimizer, controller, replicate)``, a fair run adds the objective, a front is
+``(controller, seed)``) and computed from a seed derived from that key alone, so a unit's result
+does not depend on which other units ran, where, or in which order.  :func:`run_units` computes
+the units that its :class:`Store` does not hold yet:
+
+- **Engine.**  Units go through ``joblib.Parallel`` inside ``joblib.parallel_config``
+  (:func:`engine`): ``backend="loky"`` (worker processes on this machine, the default),
+  ``"threading"``, or ``"dask"``: a running ``dask.distributed`` scheduler at ``scheduler`` (an
+  address such as ``tcp://10.0.0.5:8786``, e.g. one that ``dask-jobqueue`` started on Slurm or
+  PBS), or without an address a ``LocalCluster`` of ``jobs`` single-threaded worker processes.
+  ``jobs=-1`` takes every core (loky, threading) or every worker of the cluster (dask).
+- **Records.**  Each finished unit is written at once to its own file in the store's journal,
+  ``DIR/.<stem>.records/`` (a temporary file and a rename, so a record is whole or absent), and
+  the CSV files are merged from the journal under a lock (``DIR/.<stem>.lock``, ``fcntl.flock``):
+  at the start, every ``merge_every`` seconds and at the end.  A run killed by SIGKILL loses only
+  the units under way; its records are merged by the next run.  Two processes on one directory
+  (say, different optimizers on two machines sharing a disk) lose nothing: each adds records,
+  each merge takes the CSV *and* every record under the lock.  A unit computed twice (both
+  processes asked for it) is stored once; by the seed rule both copies are the same.
+- **Sessions.**  Every invocation is a session of the provenance file, added when it starts
+  (``"status": "running"``) and completed when it ends (``"completed"`` or ``"interrupted"``;
+  a session killed by SIGKILL stays ``"running"``, which is what is known of it), read and
+  rewritten under the lock, so concurrent sessions are all kept; a unit that raised ends its
+  session as ``"failed"`` with the error.  SIGTERM is handled as Ctrl-C.
+
+The merged CSV files are sorted by the store's order, so a study's files are byte-identical
+however it was run: serially, on loky workers, on a dask cluster, in one session or many.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+import signal
+import socket
+import sys
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from .names import BACKENDS
+
+__all__ = ["BACKENDS", "resolve_jobs", "check_engine", "engine", "execute", "Store", "run_units",
+           "prepare_out", "atomic_write", "read_json", "read_csv", "installed_distributions"]
+
+
+# ------------------------------------------------------------------------------------------
+# Checks made before any computation
+def resolve_jobs(jobs, prefix: str = "") -> int:
+    """``jobs`` as joblib takes it: an integer >= 1, or -1 for every core (worker)."""
+    if isinstance(jobs, (bool, np.bool_)) or not isinstance(jobs, (int, np.integer)) or not (jobs >= 1 or jobs == -1):
+        raise ValueError(f"{prefix}jobs must be an integer >= 1, or -1 for all cores; got {jobs!r}")
+    return int(jobs)
+
+
+def check_engine(backend: str = "loky", jobs=1, scheduler: str | None = None, *, prefix: str = "") -> int:
+    """Refuse bad ``jobs``, an unknown backend, a scheduler without dask, or dask not installed;
+    return ``jobs``.  ``prefix`` ("--" on the command line) goes before the parameters' names."""
+    jobs = resolve_jobs(jobs, prefix)
+    if backend not in BACKENDS:
+        raise ValueError(f"{prefix}backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if scheduler is not None and backend != "dask":
+        raise ValueError(f"{prefix}scheduler (a dask scheduler address) needs {prefix}backend dask; got {backend!r}")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        raise ValueError(f"{prefix}scheduler must be a dask scheduler address such as tcp://host:8786; "
+                         f"got {scheduler!r}")
+    if backend == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise ValueError("backend 'dask' needs dask.distributed: pip install 'tsompc[dask]'") from None
+    return jobs
+
+
+@contextlib.contextmanager
+def engine(backend: str = "loky", jobs=1, scheduler: str | None = None):
+    """A context in which ``joblib.Parallel()`` runs on ``backend``; yields a description of it.
+
+    ``"dask"``: a ``distributed.Client`` of the scheduler at ``scheduler``, or of a new
+    ``LocalCluster`` of ``jobs`` (all cores for -1) single-threaded worker processes, closed on exit.
+    """
+    from joblib import parallel_config
+
+    jobs = check_engine(backend, jobs, scheduler)
+    if backend != "dask":
+        with parallel_config(backend=backend, n_jobs=jobs):
+            yield {"backend": backend, "jobs": jobs}
+        return
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=os.cpu_count() if jobs == -1 else jobs, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler, timeout="30s")
+    try:
+        with parallel_config(backend="dask", n_jobs=-1):
+            yield {"backend": "dask", "jobs": jobs, "scheduler": scheduler or "LocalCluster",
+                   "workers": len(client.scheduler_info().get("workers", {}))}
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _keyed(fn, key):
+    return key, fn(*key)
+
+
+def execute(fn: Callable, keys, *, jobs=1, backend: str = "loky", scheduler: str | None = None):
+    """Yield ``(key, fn(*key))`` for every key, in the order they finish.
+
+    One key, or ``jobs == 1`` on loky or threading, runs here in this process (no workers);
+    otherwise through :func:`engine`.
+    """
+    keys = [tuple(k) for k in keys]
+    jobs = check_engine(backend, jobs, scheduler)
+    if not keys:
+        return
+    if backend != "dask" and (jobs == 1 or len(keys) == 1):
+        for key in keys:
+            yield key, fn(*key)
+        return
+    from joblib import Parallel, delayed
+
+    with engine(backend, jobs, scheduler):
+        yield from Parallel(return_as="generator_unordered")(delayed(_keyed)(fn, key) for key in keys)
+
+
+# ------------------------------------------------------------------------------------------
+# Files
+def prepare_out(out) -> Path:
+    """``out`` as a writable directory (made if missing), checked before any computation."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out must be a directory; {out} is a file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".write-probe.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"--out {out} is not a writable directory ({exc.strerror or exc})") from None
+    return out
+
+
+def atomic_write(path, data: str | bytes) -> None:
+    """Write ``path`` through a temporary file in its directory, fsync and a rename.
+
+    A reader, a concurrent writer or an interrupted one never sees a partial file; the file gets
+    the usual mode (0666 less the umask; mkstemp makes 0600).
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data.encode() if isinstance(data, str) else data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_json(path) -> dict:
+    """A JSON file's object; ValueError naming the file when it is unreadable or not a JSON object."""
+    path = Path(path)
+    try:
+        value = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable JSON file ({exc}); move it away or repair it") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{path}: expected a JSON object, got {type(value).__name__}")
+    return value
+
+
+def read_csv(path, columns, complete=(), what: str = "results", **kwargs) -> pd.DataFrame:
+    """A CSV of ``columns``; ValueError naming the file when it is unreadable, lacks a column, or has
+    an incomplete row (a missing value in a ``complete`` column, as a truncated last line gives)."""
+    path = Path(path)
+    try:
+        df = pd.read_csv(path, **kwargs)
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise ValueError(f"{path}: not a readable {what} CSV ({exc})") from None
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: not a {what} CSV; it lacks the columns {missing}")
+    bad = df[list(complete)].isna().any(axis=1).to_numpy() if len(complete) else np.zeros(len(df), bool)
+    if bad.any():
+        line = int(np.flatnonzero(bad)[0]) + 2
+        raise ValueError(f"{path}: line {line} is incomplete (missing {', '.join(complete)}): a truncated or "
+                         "hand-edited file")
+    return df
+
+
+def installed_distributions() -> dict:
+    """``{name: version}`` of every distribution installed in this environment (provenance)."""
+    from importlib.metadata import distributions
+
+    found = {}
+    for dist in distributions():
+        name = dist.metadata["Name"]
+        if name:
+            found.setdefault(name, dist.version)
+    return dict(sorted(found.items(), key=lambda kv: kv[0].lower()))
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot store {type(value).__name__} in a record")
+
+
+# ------------------------------------------------------------------------------------------
+@dataclass
+class Store:
+    """A study's results in ``out``: CSV tables merged from a journal of per-unit records.
+
+    Parameters
+    ----------
+    out : path
+        The directory (made and checked writable by :func:`prepare_out`).
+    tables : dict
+        ``{name: file name}``; the first is the primary table, one row per unit at least.
+    columns : dict
+        ``{name: column names}`` of each table.
+    key : tuple of str
+        The columns naming a unit; every table has them.
+    read : callable
+        ``read(name, path) -> DataFrame``: a stored table, checked (names the file when bad).
+    order : callable
+        ``order(name, frame) -> frame``: the canonical order of a table's rows.
+    provenance : str
+        The provenance file's name.
+    """
+
+    out: Path
+    tables: dict
+    columns: dict
+    key: tuple
+    read: Callable
+    order: Callable
+    provenance: str
+    stem: str = field(init=False)
+
+    def __post_init__(self):
+        self.out = prepare_out(self.out)
+        self.key = tuple(self.key)
+        self.stem = Path(next(iter(self.tables.values()))).stem
+
+    # -- paths
+    @property
+    def journal(self) -> Path:
+        return self.out / f".{self.stem}.records"
+
+    @contextlib.contextmanager
+    def lock(self):
+        """The store's exclusive lock (``fcntl.flock``, also between machines on an NFS mount that
+        supports locks); every merge and provenance update holds it."""
+        with open(self.out / f".{self.stem}.lock", "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+
+    # -- records
+    def put(self, key, tables: dict) -> Path:
+        """Write one unit's rows (``{name: DataFrame}``) as one record, atomically."""
+        self.journal.mkdir(exist_ok=True)
+        body = {"key": list(key),
+                "tables": {name: {"columns": [str(c) for c in df.columns],
+                                  "data": df.to_numpy(dtype=object).tolist()} for name, df in tables.items()}}
+        text = json.dumps(body, default=_plain, allow_nan=True)
+        digest = hashlib.sha1(json.dumps(list(key), default=_plain).encode()).hexdigest()[:16]
+        path = self.journal / f"{digest}-{uuid.uuid4().hex[:12]}.json"
+        atomic_write(path, text)
+        return path
+
+    def _records(self) -> list[tuple[Path, dict]]:
+        if not self.journal.is_dir():
+            return []
+        found = []
+        for path in sorted(self.journal.glob("*.json")):
+            try:
+                found.append((path, json.loads(path.read_text())))
+            except (OSError, json.JSONDecodeError) as exc:
+                raise ValueError(f"{path}: a damaged record ({exc}); delete it to recompute its unit") from None
+        return found
+
+    def load(self) -> dict:
+        """Every table as stored in the CSV files (empty frames where a file is missing)."""
+        frames = {}
+        for name, file in self.tables.items():
+            path = self.out / file
+            frames[name] = self.read(name, path) if path.exists() else pd.DataFrame(columns=list(self.columns[name]))
+        return frames
+
+    def _keys(self, frame) -> set:
+        if frame.empty:
+            return set()
+        return set(map(tuple, frame[list(self.key)].to_numpy(dtype=object).tolist()))
+
+    def _merge_locked(self) -> dict:
+        frames = self.load()
+        records = self._records()
+        primary = next(iter(self.tables))
+        have = self._keys(frames[primary])
+        added = {name: [] for name in self.tables}
+        fresh = set()
+        for _, body in records:
+            key = tuple(body["key"])
+            if key in have or key in fresh:
+                continue                          # stored already, or a second copy of a unit
+            fresh.add(key)
+            for name, t in body["tables"].items():
+                added[name].append(pd.DataFrame(t["data"], columns=t["columns"]))
+        if fresh:
+            for name in reversed(list(self.tables)):         # the primary table last (see below)
+                parts = [f for f in [frames[name]] if not f.empty] + added[name]
+                if not parts:
+                    continue
+                frame = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
+                if name != primary:                # rows of a unit without its primary row: orphans
+                    stored = have | fresh              # of a merge stopped half-way, dropped
+                    rows = frame[list(self.key)].to_numpy(dtype=object).tolist()
+                    frame = frame[np.array([tuple(r) in stored for r in rows], dtype=bool)]
+                frame = self.order(name, frame.reset_index(drop=True)).reset_index(drop=True)
+                atomic_write(self.out / self.tables[name], frame.to_csv(index=False, lineterminator="\n"))
+            frames = self.load()
+        for path, _ in records:                   # every record is now in the CSV files
+            path.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):        # not empty: a concurrent writer's new record
+            self.journal.rmdir()
+        return frames
+
+    def merge(self) -> dict:
+        """Merge every record into the CSV files, under the lock; return the merged tables.
+
+        Secondary tables are written before the primary one and records deleted last, so a merge
+        stopped half-way is completed by the next one.
+        """
+        with self.lock():
+            return self._merge_locked()
+
+    def done(self) -> set:
+        """Keys of the units stored (in the CSV files or the journal)."""
+        with self.lock():
+            frames = self._merge_locked()
+        return self._keys(frames[next(iter(self.tables))])
+
+    # -- provenance
+    def read_provenance(self) -> dict | None:
+        path = self.out / self.provenance
+        return read_json(path) if path.exists() else None
+
+    def update_provenance(self, update: Callable[[dict | None, dict], dict]) -> dict:
+        """Under the lock: merge, then ``update(previous record or None, merged tables)`` is written."""
+        with self.lock():
+            frames = self._merge_locked()
+            path = self.out / self.provenance
+            record = update(read_json(path) if path.exists() else None, frames)
+            atomic_write(path, json.dumps(record, indent=2, sort_keys=True, default=_plain) + "\n")
+            return record
+
+
+def _sessions_with(previous: dict | None, session: dict) -> list:
+    sessions = [s for s in (previous or {}).get("sessions", []) if s.get("id") != session["id"]]
+    return sessions + [session]
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def run_units(store: Store, fn: Callable, keys, *, split: Callable, describe: Callable, session: dict,
+              jobs=1, backend: str = "loky", scheduler: str | None = None, progress: bool = False,
+              desc: str = "runs", merge_every: float = 60.0) -> dict:
+    """Compute every unit of ``keys`` that ``store`` does not hold; return the merged tables.
+
+    Parameters
+    ----------
+    store : Store
+    fn : callable
+        ``fn(*key)`` computes one unit (a module-level function or a ``functools.partial`` of one,
+        so that workers can receive it).
+    keys : iterable of tuple
+        The study's units, in the order to start them (e.g. the costly ones first).
+    split : callable
+        ``split(result) -> {table name: DataFrame}``: a unit's rows for each table.
+    describe : callable
+        ``describe(previous record or None, tables) -> dict``: the provenance record's fields that
+        describe the study and what the files hold; the sessions are added here.
+    session : dict
+        This invocation's fields (command, git, platform ...); ``id``, ``status``, ``engine``,
+        ``elapsed_s``, ``units_done`` and ``finished_utc`` are added.
+    jobs, backend, scheduler
+        The engine (:func:`engine`), checked before anything runs.
+    merge_every : float
+        Seconds between merges of the journal into the CSV files while the study runs.
+    """
+    jobs = check_engine(backend, jobs, scheduler)
+    keys = [tuple(k) for k in keys]
+    if len(set(keys)) != len(keys):
+        raise ValueError("the units of a study must be distinct; a name was given twice")
+    session = {**session, "id": uuid.uuid4().hex, "host": socket.gethostname(), "pid": os.getpid(),
+               "jobs": jobs, "engine": {"backend": backend, "jobs": jobs, "scheduler": scheduler},
+               "status": "running", "completed": False,
+               "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+    def record(previous, frames, **fields):
+        session.update(fields, runs_total_after=len(frames[next(iter(store.tables))]))
+        sessions = _sessions_with(previous, dict(session))
+        return {**describe(previous, frames), "sessions": sessions,
+                "elapsed_s_total": round(sum(s.get("elapsed_s") or 0.0 for s in sessions), 3)}
+
+    store.update_provenance(record)
+    stored = store.done()
+    todo = [k for k in keys if k not in stored]
+    handler = None
+    if hasattr(signal, "SIGTERM") and _in_main_thread():
+        handler = signal.signal(signal.SIGTERM, _raise_interrupt)
+    t0 = last = time.perf_counter()
+    done, status, error = 0, "interrupted", None
+    try:
+        from tqdm.auto import tqdm
+
+        with tqdm(total=len(todo), desc=desc, unit="run", file=sys.stderr, disable=not progress) as bar:
+            for key, result in execute(fn, todo, jobs=jobs, backend=backend, scheduler=scheduler):
+                store.put(key, split(result))
+                done += 1
+                bar.update()
+                if time.perf_counter() - last > merge_every:
+                    store.merge()
+                    last = time.perf_counter()
+        status = "completed"
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:                  # a unit raised: recorded as a failure, not an interrupt
+        status, error = "failed", f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        if handler is not None:
+            signal.signal(signal.SIGTERM, handler)
+        elapsed = round(time.perf_counter() - t0, 3)
+        store.update_provenance(partial(record, status=status, completed=status == "completed", elapsed_s=elapsed,
+                                        units_done=done, **({"error": error} if error else {}),
+                                        finished_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
+    return store.load()
+
+
+def _in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
