@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from tsompc import PAPER_FOURIER, ComputedTorque, CondensedMPC, Plant, TwoLinkArm, fourier, simulate, step
+from tsompc.closed_loop import Response
 from tsompc.disturbances import MeasurementNoise, StepTorque
 
 
@@ -64,7 +65,7 @@ def test_unstable_loop_is_stopped_and_reported_not_nan():
     assert np.abs(resp.x[1, -1]).max() <= 1000.0
 
 
-def test_non_finite_torque_marks_the_loop_diverged():
+def test_non_finite_torque_marks_the_loop_failed_not_diverged():
     class NaNForSecondLoop:
         n_agents, preview = 2, 0
 
@@ -72,8 +73,98 @@ def test_non_finite_torque_marks_the_loop_diverged():
             return np.array([[0.0, 0.0], [np.nan, 0.0]])
 
     resp = simulate(NaNForSecondLoop(), Plant(), step(), duration=0.1)
-    assert resp.diverged.tolist() == [False, True] and resp.diverged_at[1] == 1
-    assert np.all(np.isfinite(resp.u))
+    assert resp.failed.tolist() == [False, True] and resp.failed_at.tolist() == [-1, 1]
+    assert resp.diverged.tolist() == [False, False] and resp.diverged_at.tolist() == [-1, -1]
+    assert resp.stopped.tolist() == [False, True] and resp.status.tolist() == ["ok", "failed"]
+    assert np.all(np.isfinite(resp.u)) and np.all(resp.u[1] == 0.0)
+
+
+def test_a_late_failure_freezes_the_loop_and_a_runaway_is_diverged_not_failed():
+    class FailsAtSample3:
+        n_agents, preview = 3, 0
+
+        def __init__(self):
+            self.k = 0
+
+        def reset(self):
+            self.k = 0
+
+        def control(self, x, r, a):
+            u = np.array([[0.0, 0.0], [1.0, -1.0], [400.0, -400.0]])   # loop 2 runs away
+            if self.k >= 3:
+                u[1] = np.inf
+            self.k += 1
+            return u
+
+    resp = simulate(FailsAtSample3(), Plant(), step(), duration=2.0, qd_bound=50.0)
+    assert resp.failed.tolist() == [False, True, False] and resp.failed_at[1] == 4
+    assert resp.diverged.tolist() == [False, False, True] and resp.failed_at[2] == -1
+    assert 0 < resp.diverged_at[2] < 200 and resp.diverged_at[1] == -1
+    np.testing.assert_array_equal(resp.x[1, 4:], np.broadcast_to(resp.x[1, 3], resp.x[1, 4:].shape))
+    assert np.abs(resp.x[1, 3]).max() > 0                # it had moved before the failure
+
+
+def _two_loop_response():
+    class Two:
+        n_agents, preview = 2, 0
+
+        def control(self, x, r, a):
+            return np.array([[0.0, 0.0], [np.nan, np.nan]]) if x[1, 2] > 0.5 else np.array([[0.0, 0.0], [5.0, 0.0]])
+
+    return simulate(Two(), Plant(), step(), duration=0.2)
+
+
+def test_select_and_getitem_return_the_chosen_loops():
+    resp = _two_loop_response()
+    assert resp.failed.tolist() == [False, True]
+    for sel in (resp.select([1]), resp[1], resp[np.array([False, True])], resp[1:]):
+        assert len(sel) == 1 and sel.failed.tolist() == [True]
+        np.testing.assert_array_equal(sel.x[0], resp.x[1])
+        np.testing.assert_array_equal(sel.u[0], resp.u[1])
+        assert sel.failed_at.tolist() == resp.failed_at[1:].tolist()
+        np.testing.assert_array_equal(sel.t, resp.t)
+    swapped = resp[[1, 0]]
+    assert swapped.failed.tolist() == [True, False] and swapped.diverged.tolist() == [False, False]
+    with pytest.raises(IndexError, match="out of range"):
+        resp[2]
+    with pytest.raises(IndexError, match="boolean mask of loops must have shape"):
+        resp[np.array([True])]
+    with pytest.raises(TypeError, match="loops must be an int"):
+        resp["q"]
+    with pytest.raises(TypeError, match="loops must be an int"):
+        resp[True]
+
+
+def test_to_frame_is_tidy_and_carries_the_status():
+    resp = _two_loop_response()
+    df = resp.to_frame()
+    P, K1 = resp.x.shape[:2]
+    assert len(df) == P * K1
+    assert list(df.columns) == ["loop", "k", "t", "q1", "q2", "qd1", "qd2", "u1", "u2",
+                                "r_q1", "r_q2", "r_qd1", "r_qd2", "status", "stopped_at"]
+    one = df[df["loop"] == 1]
+    np.testing.assert_allclose(one[["q1", "q2", "qd1", "qd2"]].to_numpy(), resp.x[1], rtol=0, atol=0)
+    np.testing.assert_allclose(one[["u1", "u2"]].to_numpy()[:-1], resp.u[1], rtol=0, atol=0)
+    assert np.isnan(one[["u1", "u2"]].to_numpy()[-1]).all()
+    np.testing.assert_allclose(one["t"].to_numpy(), resp.t, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(one[["r_q1", "r_q2", "r_qd1", "r_qd2"]].to_numpy(), resp.r, rtol=0, atol=0)
+    assert set(one["status"]) == {"failed"} and set(one["stopped_at"]) == {int(resp.failed_at[1])}
+    assert set(df[df["loop"] == 0]["status"]) == {"ok"} and set(df[df["loop"] == 0]["stopped_at"]) == {-1}
+
+
+def test_response_defaults_and_consistency_checks():
+    t, x, u, r = np.arange(3) * 0.01, np.zeros((2, 3, 4)), np.zeros((2, 2, 2)), np.zeros((3, 4))
+    resp = Response(t=t, x=x, u=u, r=r, diverged=np.array([False, True]), diverged_at=np.array([-1, 1]))
+    assert resp.failed.tolist() == [False, False] and resp.failed_at.tolist() == [-1, -1]
+    with pytest.raises(ValueError, match="cannot be both diverged and failed"):
+        Response(t=t, x=x, u=u, r=r, diverged=np.array([False, True]), diverged_at=np.array([-1, 1]),
+                 failed=np.array([False, True]), failed_at=np.array([-1, 1]))
+    with pytest.raises(ValueError, match="failed_at must be >= 0 exactly where"):
+        Response(t=t, x=x, u=u, r=r, diverged=np.zeros(2, bool), diverged_at=np.array([-1, -1]),
+                 failed=np.array([False, True]))
+    with pytest.raises(ValueError, match=r"Response.failed must hold one entry per loop, shape \(2,\)"):
+        Response(t=t, x=x, u=u, r=r, diverged=np.zeros(2, bool), diverged_at=np.array([-1, -1]),
+                 failed=np.zeros(3, bool), failed_at=np.full(3, -1))
 
 
 def test_one_plant_per_loop():
@@ -124,7 +215,7 @@ def test_zero_noise_and_zero_load_leave_the_loop_bit_identical(index):
     base = simulate(_controllers()[index], plant, step(), duration=0.4)
     quiet = simulate(_controllers()[index], plant, step(), duration=0.4, noise=MeasurementNoise(0.0, seed=1),
                      disturbance=StepTorque(0.0, at=0.1))
-    for name in ("x", "u", "r", "diverged", "diverged_at"):
+    for name in ("x", "u", "r", "diverged", "diverged_at", "failed", "failed_at"):
         np.testing.assert_array_equal(getattr(quiet, name), getattr(base, name), err_msg=name)
 
 

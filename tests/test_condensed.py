@@ -184,6 +184,7 @@ def test_divergence_rule_matches_the_protocol_loop():
     a = simulate(CondensedMPC(Q, R), Plant(), step(), duration=0.5, qd_bound=10.0)
     b = CondensedMPC(Q, R).simulate(Plant(), step(), duration=0.5, qd_bound=10.0)
     assert a.diverged.tolist() == [True] and a.diverged_at.tolist() == [1]
+    assert a.failed.tolist() == b.failed.tolist() == [False]
     for field in ("x", "u", "diverged", "diverged_at"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
 
@@ -212,7 +213,7 @@ def test_population_equals_one_at_a_time_and_warm_equals_cold():
     np.testing.assert_allclose(warm.control(cases["x"], cases["r"]), plans[:, 0], rtol=0, atol=1e-9)
 
 
-def test_iteration_cap_raises_or_marks_the_loop_diverged():
+def test_iteration_cap_raises_or_marks_the_loop_failed():
     Q, R = TABLE1_SWAPPED
     x = np.array([0.0, 0.0, -100.0, 40.0])             # needs several active-set iterations
     one = CondensedMPC(Q, R)
@@ -226,7 +227,9 @@ def test_iteration_cap_raises_or_marks_the_loop_diverged():
         CondensedMPC(Q, R, max_iter=1).simulate(Plant(), step(), duration=0.1, x0=x)
     a = CondensedMPC(Q, R, max_iter=1, on_failure="nan").simulate(Plant(), step(), duration=0.1, x0=x)
     b = simulate(CondensedMPC(Q, R, max_iter=1, on_failure="nan"), Plant(), step(), duration=0.1, x0=x)
-    assert a.diverged.tolist() == [True] and a.diverged_at.tolist() == b.diverged_at.tolist() == [1]
+    assert a.failed.tolist() == b.failed.tolist() == [True]
+    assert a.failed_at.tolist() == b.failed_at.tolist() == [1]
+    assert a.diverged.tolist() == b.diverged.tolist() == [False] and a.diverged_at.tolist() == [-1]
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.u, b.u)
 

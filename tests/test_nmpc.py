@@ -205,10 +205,10 @@ def test_failed_warm_start_is_retried_cold():
     np.testing.assert_allclose(U, mpc.plan(np.zeros(4), r)[0], rtol=1e-6, atol=1e-6)
 
 
-def test_failed_solve_as_nan_is_reported_as_divergence():
+def test_failed_solve_as_nan_is_reported_as_a_failure_not_divergence():
     mpc = NonlinearMPC(Q, R0, max_iter=1, solver="sqp", on_failure="nan")
     resp = simulate(mpc, Plant(TwoLinkArm()), step(), duration=0.05)
-    assert resp.diverged[0] and resp.diverged_at[0] == 1
+    assert resp.failed[0] and resp.failed_at[0] == 1 and not resp.diverged[0]
     assert np.all(resp.u[0] == 0.0) and not mpc.stats[0]["success"]
     assert mpc.n_failures == len(mpc.stats) == 5           # the frozen loop keeps asking
 
@@ -264,7 +264,7 @@ def test_timed_controller_and_one_sample_errors():
 def test_timed_controller_counts_nonfinite_torques():
     timed = TimedController(NonlinearMPC(Q, R0, max_iter=1, solver="sqp", on_failure="nan"))
     resp = simulate(timed, Plant(TwoLinkArm()), step(), duration=0.05)
-    assert resp.diverged[0] and timed.n_nonfinite == 5 == timed.controller.n_failures
+    assert resp.failed[0] and timed.n_nonfinite == 5 == timed.controller.n_failures
     timed.reset()
     assert timed.n_nonfinite == 0 and timed.times == []
 
@@ -285,9 +285,11 @@ def test_compare_reports_both_controllers():
 
 
 def test_compare_counts_unsolved_problems_of_both_controllers():
-    """A failing NMPC is reported (not raised) as unsolved and diverged; the LPV-MPC's count is measured too."""
+    """A failing NMPC is reported (not raised) as unsolved and failed, not diverged; the LPV-MPC's count is
+    measured too."""
     protocol = Protocol(duration=0.05, trajectory_duration=0.05, transient=0.01)
     c = compare(protocol, tasks=("step",), solver="sqp", max_iter=1)
     s = c.step.set_index("controller")
-    assert s.loc["NMPC", "unsolved"] == 5 and s.loc["NMPC", "diverged"]
+    assert s.loc["NMPC", "unsolved"] == 5 and s.loc["NMPC", "failed"] and not s.loc["NMPC", "diverged"]
     assert s.loc["LPV-MPC", "unsolved"] == 0 and not s.loc["LPV-MPC", "diverged"]
+    assert not s.loc["LPV-MPC", "failed"]

@@ -3,6 +3,9 @@
     resp = simulate(controller, plant, step(), duration=2.0)
     resp.q[0]          # joint angles of the first closed loop, shape (K + 1, 2)
     resp.diverged      # which closed loops were stopped as diverged
+    resp.failed        # which were stopped because their controller returned no move
+    resp[[0, 2]]       # the Response of loops 0 and 2 alone
+    resp.to_frame()    # one tidy row per loop and sample
 
 At every sample ``k`` the controller sees the measured state ``x(k)`` of each closed
 loop and the reference from ``k`` to ``k + controller.preview``; the torque it
@@ -22,6 +25,11 @@ non-finite is *diverged*: it is frozen at its last finite state, its torque is s
 zero from then on, and it is reported in ``Response.diverged`` / ``diverged_at``.
 Optimizers propose such candidates and plant errors can cause them; they never
 crash a run or leave a NaN behind.
+
+A closed loop whose controller returns a non-finite torque has *failed*: the controller
+found no move (a solver failure of an MPC built with ``on_failure="nan"``).  It is stopped
+the same way (frozen, zero torque from then on) but reported in ``Response.failed`` /
+``failed_at``, not as diverged; ``Response.stopped`` is either of the two.
 
 Two optional imperfections enter the loop (:mod:`tsompc.disturbances`): measurement
 ``noise`` (the controller sees ``x(k) + n(k)``; the plant, the recorded response and the
@@ -64,8 +72,21 @@ class Response:
     r : ndarray, shape (K + 1, 4)
         Reference states at the sample times.
     diverged : ndarray of bool, shape (P,)
+        Loops stopped because their state left the bounds or turned non-finite.
     diverged_at : ndarray of int, shape (P,)
         First sample at which the loop was found diverged, -1 if it never was.
+    failed : ndarray of bool, shape (P,), optional
+        Loops stopped because their controller returned a non-finite torque (a solver
+        failure under ``on_failure="nan"``); never also ``diverged``.  Default: none.
+    failed_at : ndarray of int, shape (P,), optional
+        The sample after the one whose move failed (the loop is frozen from there on, as
+        a diverged loop from ``diverged_at``), -1 if it never failed.  Default: all -1.
+
+    Raises
+    ------
+    ValueError
+        If the status arrays do not hold one entry per loop, ``failed_at`` disagrees
+        with ``failed``, or a loop is marked both diverged and failed.
     """
 
     t: np.ndarray
@@ -74,6 +95,26 @@ class Response:
     r: np.ndarray
     diverged: np.ndarray
     diverged_at: np.ndarray
+    failed: np.ndarray | None = None
+    failed_at: np.ndarray | None = None
+
+    def __post_init__(self):
+        P = np.shape(self.x)[0]
+        diverged = np.asarray(self.diverged, dtype=bool)
+        failed = np.zeros(P, dtype=bool) if self.failed is None else np.asarray(self.failed, dtype=bool)
+        failed_at = np.full(P, -1) if self.failed_at is None else np.asarray(self.failed_at)
+        for name, v in (("diverged", diverged), ("diverged_at", np.asarray(self.diverged_at)),
+                        ("failed", failed), ("failed_at", failed_at)):
+            if v.shape != (P,):
+                raise ValueError(f"Response.{name} must hold one entry per loop, shape ({P},); got {v.shape}")
+        if not np.array_equal(failed, failed_at >= 0):
+            raise ValueError("Response.failed_at must be >= 0 exactly where Response.failed is True")
+        if np.any(diverged & failed):
+            raise ValueError("a loop of a Response cannot be both diverged and failed; got both for loops "
+                             f"{np.flatnonzero(diverged & failed).tolist()}")
+        object.__setattr__(self, "diverged", diverged)
+        object.__setattr__(self, "failed", failed)
+        object.__setattr__(self, "failed_at", failed_at)
 
     @property
     def q(self) -> np.ndarray:
@@ -90,8 +131,115 @@ class Response:
         """Angle tracking error ``r - q``, shape (P, K + 1, 2)."""
         return self.r[None, :, :2] - self.q
 
+    @property
+    def stopped(self) -> np.ndarray:
+        """Loops stopped for either reason, ``diverged | failed``, shape (P,)."""
+        return self.diverged | self.failed
+
+    @property
+    def status(self) -> np.ndarray:
+        """Each loop's status, ``"ok"``, ``"diverged"`` or ``"failed"``, shape (P,)."""
+        return np.where(self.failed, "failed", np.where(self.diverged, "diverged", "ok"))
+
     def __len__(self) -> int:
         return self.x.shape[0]
+
+    def select(self, loops) -> "Response":
+        """The Response of the loops ``loops`` alone (same times and reference).
+
+        Parameters
+        ----------
+        loops : int, slice, sequence of int or array of bool, shape (P,)
+            Which loops; an int keeps the loop axis (a Response of one loop).
+
+        Returns
+        -------
+        Response
+            With ``x``, ``u`` and the four status arrays indexed by ``loops``.
+
+        Raises
+        ------
+        IndexError
+            If an index is out of range or a boolean mask does not have one entry per loop.
+        TypeError
+            If ``loops`` is not one of the kinds above.
+
+        Examples
+        --------
+        >>> from tsompc import ComputedTorque, TwoLinkArm, step
+        >>> ctc = ComputedTorque(TwoLinkArm(), kp=[[50, 50], [20, 20]], kd=[[11, 11], [9, 9]])
+        >>> resp = simulate(ctc, Plant(), step(), duration=0.5)
+        >>> len(resp), len(resp[1]), resp[[1]].x.shape
+        (2, 1, (1, 51, 4))
+        """
+        P = len(self)
+        if isinstance(loops, (bool, np.bool_)):
+            raise TypeError(f"loops must be an int, a slice, a sequence of int or a boolean mask; got {loops!r}")
+        if isinstance(loops, (int, np.integer)):
+            if not -P <= loops < P:
+                raise IndexError(f"loop {loops} is out of range for a Response of {P} loops")
+            idx = np.array([int(loops) % P])
+        elif isinstance(loops, slice):
+            idx = np.arange(P)[loops]
+        else:
+            try:
+                idx = np.asarray(loops)
+            except Exception:                                   # pragma: no cover - exotic inputs
+                idx = None
+            if idx is None or idx.ndim != 1 or not (idx.dtype == bool or np.issubdtype(idx.dtype, np.integer)
+                                                      or idx.size == 0):
+                raise TypeError("loops must be an int, a slice, a sequence of int or a boolean mask; "
+                                f"got {loops!r}")
+            if idx.dtype == bool:
+                if idx.shape != (P,):
+                    raise IndexError(f"a boolean mask of loops must have shape ({P},); got {idx.shape}")
+                idx = np.flatnonzero(idx)
+            idx = idx.astype(int)
+            if idx.size and (idx.min() < -P or idx.max() >= P):
+                raise IndexError(f"loops {idx.tolist()} are out of range for a Response of {P} loops")
+        return Response(t=self.t, x=self.x[idx], u=self.u[idx], r=self.r, diverged=self.diverged[idx],
+                        diverged_at=self.diverged_at[idx], failed=self.failed[idx], failed_at=self.failed_at[idx])
+
+    __getitem__ = select
+
+    def to_frame(self):
+        """One tidy row per loop and sample: a :class:`pandas.DataFrame`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``P (K + 1)`` rows with the columns ``loop``, ``k``, ``t`` (s), ``q1``, ``q2``
+            (rad), ``qd1``, ``qd2`` (rad/s), ``u1``, ``u2`` (N m, the torque held from
+            ``t`` on; NaN on the last sample, which holds none), ``r_q1``, ``r_q2``,
+            ``r_qd1``, ``r_qd2`` (the reference states) and the loop's ``status``
+            (``"ok"``, ``"diverged"`` or ``"failed"``, see :attr:`status`) with ``stopped_at``
+            (``diverged_at`` or ``failed_at``, -1 if it ran to the end).
+
+        Examples
+        --------
+        >>> from tsompc import ComputedTorque, TwoLinkArm, step
+        >>> resp = simulate(ComputedTorque(TwoLinkArm(), kp=[50, 50], kd=[11, 11]), Plant(), step(), 0.1)
+        >>> df = resp.to_frame()
+        >>> df.shape, df["status"].unique().tolist()
+        ((11, 15), ['ok'])
+        """
+        import pandas as pd
+
+        P, K1 = self.x.shape[:2]
+        u = np.full((P, K1, 2), np.nan)
+        u[:, :K1 - 1] = self.u
+        stopped_at = np.where(self.failed, self.failed_at, self.diverged_at)
+        cols = {"loop": np.repeat(np.arange(P), K1), "k": np.tile(np.arange(K1), P),
+                "t": np.tile(self.t, P)}
+        for j, name in enumerate(("q1", "q2", "qd1", "qd2")):
+            cols[name] = self.x[:, :, j].ravel()
+        for j, name in enumerate(("u1", "u2")):
+            cols[name] = u[:, :, j].ravel()
+        for j, name in enumerate(("r_q1", "r_q2", "r_qd1", "r_qd2")):
+            cols[name] = np.tile(self.r[:, j], P)
+        cols["status"] = np.repeat(self.status, K1)
+        cols["stopped_at"] = np.repeat(stopped_at, K1)
+        return pd.DataFrame(cols)
 
 
 def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 2.0, x0=None,
@@ -165,6 +313,7 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     U = np.zeros((P, K, 2))
     X[:, 0] = x
     diverged_at = np.full(P, -1)
+    failed_at = np.full(P, -1)
     alive = np.ones(P, dtype=bool)
     nxt = np.empty_like(x)
     bounds = np.array([q_bound, q_bound, qd_bound, qd_bound])
@@ -189,15 +338,17 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
         else:
             d = _checked("disturbance", disturbance.torque(k, k * Ts, P), P, 2)
             plant.step_into(x, np.ascontiguousarray(u + d), nxt)
-        bad = alive & (bad_u | ~np.all(np.isfinite(nxt) & (np.abs(nxt) <= bounds), axis=1))
-        if bad.any():
-            diverged_at[bad] = k + 1
-            alive &= ~bad
+        left = alive & ~bad_u & ~np.all(np.isfinite(nxt) & (np.abs(nxt) <= bounds), axis=1)
+        if bad_u.any() or left.any():
+            failed_at[bad_u] = k + 1
+            diverged_at[left] = k + 1
+            alive &= ~(bad_u | left)
         x = np.where(alive[:, None], nxt, x)
         U[:, k] = u
         X[:, k + 1] = x
     t = np.arange(K + 1) * Ts
-    return Response(t=t, x=X, u=U, r=R[:K + 1].copy(), diverged=~alive, diverged_at=diverged_at)
+    return Response(t=t, x=X, u=U, r=R[:K + 1].copy(), diverged=diverged_at >= 0, diverged_at=diverged_at,
+                    failed=failed_at >= 0, failed_at=failed_at)
 
 
 def _check_model(name: str, model, methods: tuple[str, ...]) -> None:

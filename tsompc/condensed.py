@@ -29,8 +29,9 @@ and a Hessian whose Cholesky pivot falls below ``1e-13`` of its diagonal raises
 :class:`~tsompc.mpc.MPCSolverError`.  That also happens at joint rates of several hundred
 rad/s, which only a loop already running away reaches: there the frozen model predicts
 growth like ``exp(Hp Ts |D^-1 C|)`` and the Hessian overflows (Clarabel then reports the
-CVXPY problem infeasible).  Population studies pass ``on_failure="nan"`` so that such a
-candidate is reported as a diverged loop by the closed loop instead of stopping the run.
+CVXPY problem infeasible, which :class:`~tsompc.mpc.CvxpyMPC` reports as an overflow).
+Population studies pass ``on_failure="nan"`` so that such a candidate is reported as a
+failed loop (``Response.failed``) by the closed loop instead of stopping the run.
 
 Discretisation.  ``A = [[0, I], [0, M]]`` with ``M = -D^-1 C`` and ``B = [[0], [D^-1]]``
 make every method of :func:`tsompc.lpv.discretize` a function of the 2 x 2 matrix
@@ -452,11 +453,13 @@ def _solve_batch(params, x, r, Q, R, Ts, method, umax, max_iter, warm, has_warm,
 
 @numba.njit(cache=True)
 def _simulate(mparams, pparams, Rref, x0, Q, R, Ts, method, umax, max_iter, use_warm, nan_on_failure, rtol,
-              atol, max_substeps, euler, K, bounds, X, U, diverged_at, status_out):
+              atol, max_substeps, euler, K, bounds, X, U, diverged_at, failed_at, status_out):
     """The closed loop of :func:`tsompc.closed_loop.simulate`, compiled (same divergence rules).
 
     Returns ``(accepted plant substeps, total QP iterations)``; ``status_out`` (P,) receives
-    the first failing solver status of each agent (0 if none).  With ``nan_on_failure``
+    the first failing solver status of each agent (0 if none); a loop whose solve fails is
+    stopped and its sample recorded in ``failed_at``, one that leaves the bounds in
+    ``diverged_at`` (both -1 if never).  With ``nan_on_failure``
     False the loop stops at the first failure and the caller raises.
     """
     P = x0.shape[0]
@@ -478,6 +481,7 @@ def _simulate(mparams, pparams, Rref, x0, Q, R, Ts, method, umax, max_iter, use_
         X[p, 0] = x[p]
         status_out[p] = 0
         diverged_at[p] = -1
+        failed_at[p] = -1
     for k in range(K):
         r = Rref[k:k + Hp + 1]
         for p in range(P):
@@ -511,13 +515,17 @@ def _simulate(mparams, pparams, Rref, x0, Q, R, Ts, method, umax, max_iter, use_
             substeps += dopri_zoh(pparams, x, u, Ts, rtol, atol, max_substeps, hstep, nxt)
         for p in range(P):
             if alive[p]:
-                ok = not bad_u[p]
-                for j in range(4):
-                    if not (np.isfinite(nxt[p, j]) and abs(nxt[p, j]) <= bounds[j]):
-                        ok = False
-                if not ok:
-                    diverged_at[p] = k + 1
+                if bad_u[p]:
+                    failed_at[p] = k + 1
                     alive[p] = False
+                else:
+                    ok = True
+                    for j in range(4):
+                        if not (np.isfinite(nxt[p, j]) and abs(nxt[p, j]) <= bounds[j]):
+                            ok = False
+                    if not ok:
+                        diverged_at[p] = k + 1
+                        alive[p] = False
             if alive[p]:
                 for j in range(4):
                     x[p, j] = nxt[p, j]
@@ -568,7 +576,8 @@ class CondensedMPC:
     on_failure : {"raise", "nan"}, optional
         What a failed solve does: raise :class:`~tsompc.mpc.MPCSolverError` (default), or
         return NaN torques for that agent, which :func:`tsompc.closed_loop.simulate`
-        reports as a diverged loop (for optimizers that must survive any candidate).
+        reports as a failed loop, ``Response.failed`` (for optimizers that must survive
+        any candidate).
 
     Attributes
     ----------
@@ -661,7 +670,7 @@ class CondensedMPC:
         ------
         MPCSolverError
             If a solve fails and ``on_failure="raise"``; with ``"nan"`` the agent is
-            reported as diverged instead.
+            reported as failed (``Response.failed``) instead.
         """
         if noise is not None or disturbance is not None:
             return _reference_loop(self, plant, reference, duration, x0, q_bound=q_bound, qd_bound=qd_bound,
@@ -686,18 +695,20 @@ class CondensedMPC:
         X = np.empty((P, K + 1, 4))
         U = np.zeros((P, K, 2))
         diverged_at = np.full(P, -1)
+        failed_at = np.full(P, -1)
         status = np.zeros(P, np.int64)
         substeps, iters = _simulate(self._params, pparams, Rref, x, self.Q, self.R, Ts, self._method, self.u_max,
                                     self.max_iter, self.warm_start, self.on_failure == "nan", plant.rtol, plant.atol,
                                     plant.max_substeps, plant.integrator == "euler", K, bounds, X, U, diverged_at,
-                                    status)
+                                    failed_at, status)
         plant.n_substeps += int(substeps)
         self.n_iterations += int(iters)
         if self.on_failure == "raise" and np.any(status != _OK):
             _raise_status(status, None, self.max_iter, None)
         self.n_solves += P * K
         t = np.arange(K + 1) * Ts
-        return Response(t=t, x=X, u=U, r=Rref[:K + 1].copy(), diverged=diverged_at >= 0, diverged_at=diverged_at)
+        return Response(t=t, x=X, u=U, r=Rref[:K + 1].copy(), diverged=diverged_at >= 0, diverged_at=diverged_at,
+                        failed=failed_at >= 0, failed_at=failed_at)
 
 
 # --------------------------------------------------------------------------------------

@@ -59,7 +59,7 @@ failure here; FATROP reports the integer flag 0), and the optimal inputs must
 respect the bound to ``1e-9 u_max``.  Otherwise no move derived from that solution is
 applied: ``on_failure="raise"`` (default) raises :class:`~tsompc.mpc.MPCSolverError` naming
 the solve and the status, ``on_failure="nan"`` returns NaN torques, which
-:func:`tsompc.closed_loop.simulate` reports as a diverged loop.  In both cases the failure
+:func:`tsompc.closed_loop.simulate` reports as a failed loop (``Response.failed``).  In both cases the failure
 is recorded in :attr:`NonlinearMPC.stats` and the warm start is dropped.  Before that, a
 failed warm-started solve is retried once from the cold start (zero inputs, the measured
 state held); the failed attempt stays in the statistics, marked ``retried``.  A solution that
@@ -596,10 +596,11 @@ class Comparison:
     ----------
     step : pandas.DataFrame
         Per controller: FoD (Eq 9), overshoot (%), settling and rise times (s) per link on
-        the unit step, largest ``|u|``, divergence, and ``unsolved``: the control calls that
-        returned a NaN torque, i.e. problems left unsolved (both controllers run with
-        ``on_failure="nan"`` unless ``nmpc_kwargs`` says otherwise; the first such call stops
-        the loop as diverged).
+        the unit step, largest ``|u|``, divergence (``diverged``: the state left the
+        bounds), ``failed`` (the loop was stopped by a failed solve) and ``unsolved``: the
+        control calls that returned a NaN torque, i.e. problems left unsolved (both
+        controllers run with ``on_failure="nan"`` unless ``nmpc_kwargs`` says otherwise; the
+        first such call stops the loop as failed).
     tracking : pandas.DataFrame
         Per controller and joint on the Fourier trajectory (Eq 12): largest and RMS
         tracking error after the transient, final error, IAE.
@@ -677,7 +678,7 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
                               "ts_link1": m.settling_time[0, 0], "ts_link2": m.settling_time[0, 1],
                               "tr_link1": m.rise_time[0, 0], "tr_link2": m.rise_time[0, 1],
                               "max_abs_u": float(np.abs(r.u).max()), "diverged": bool(r.diverged[0]),
-                              "unsolved": unsolved[(name, "step")]})
+                              "failed": bool(r.failed[0]), "unsolved": unsolved[(name, "step")]})
         if "fourier" in tasks:
             ts = tracking_summary(responses[(name, "fourier")], after=protocol.transient)
             ts.insert(0, "controller", name)

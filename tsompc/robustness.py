@@ -162,7 +162,7 @@ def _step_columns(resp: Response, protocol: Protocol) -> dict:
     """Status, FoD and per-link step metrics, NaN-free (inf where undefined)."""
     m = measure(resp, protocol)
     fod = demerit(resp, protocol, m)
-    div = np.asarray(resp.diverged)
+    div = np.asarray(resp.stopped)
     defined = np.isfinite(m.settling_time).all(axis=1) & np.isfinite(m.rise_time).all(axis=1)
     status = np.where(div, "diverged", np.where(defined, "settled", "unsettled"))
     out = {"step_status": status, "fod": fod}
@@ -180,13 +180,13 @@ def _window_rms(resp: Response, after: float) -> tuple[np.ndarray, np.ndarray]:
     e = resp.error[:, keep]
     rms = np.sqrt((e ** 2).mean(axis=1))
     peak = np.abs(e).max(axis=1)
-    div = np.asarray(resp.diverged)[:, None]
+    div = np.asarray(resp.stopped)[:, None]
     return np.where(div, np.inf, rms), np.where(div, np.inf, peak)
 
 
 def _fourier_columns(resp: Response, after: float) -> dict:
     rms, peak = _window_rms(resp, after)
-    out = {"fourier_status": np.where(resp.diverged, "diverged", "tracking")}
+    out = {"fourier_status": np.where(resp.stopped, "diverged", "tracking")}
     for j in range(2):
         out[f"rms_link{j + 1}"] = rms[:, j]
     for j in range(2):
@@ -362,7 +362,7 @@ def _tail_frame(resp: Response, protocol: Protocol, reference: str, after: float
         sc = _step_columns(resp, protocol)
         cols["status"], cols["fod"] = sc["step_status"], sc["fod"]
     else:
-        cols["status"] = np.where(resp.diverged, "diverged", "tracking")
+        cols["status"] = np.where(resp.stopped, "diverged", "tracking")
         cols["fod"] = np.full(len(resp), np.inf)
     rms, peak = _window_rms(resp, after)
     keep = resp.t[:-1] >= after - 1e-9
@@ -372,7 +372,7 @@ def _tail_frame(resp: Response, protocol: Protocol, reference: str, after: float
     for j in range(2):
         cols[f"max_link{j + 1}"] = peak[:, j]
     for j in range(2):
-        cols[f"u_rms_link{j + 1}"] = np.where(resp.diverged, np.inf, u_rms[:, j])
+        cols[f"u_rms_link{j + 1}"] = np.where(resp.stopped, np.inf, u_rms[:, j])
     return pd.DataFrame(cols)
 
 
@@ -429,7 +429,7 @@ def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, 
         dev = base.q - resp.q
         on = resp.t >= at - 1e-9
         tail = resp.t >= after - 1e-9
-        bad = np.asarray(resp.diverged | base.diverged)[:, None]
+        bad = np.asarray(resp.stopped | base.stopped)[:, None]
         peak = np.where(bad, np.inf, np.abs(dev[:, on]).max(axis=1))
         offset = np.where(bad, np.inf, dev[:, tail].mean(axis=1))
         for j in range(2):
