@@ -211,3 +211,74 @@ def test_the_base_class_raises_on_a_non_finite_batch():
 
     with pytest.raises(RuntimeError, match=r"Broken produced 8 non-finite candidate coordinate"):
         Broken(LB, UB, n_agents=2, n_iter=1).ask()
+
+
+def _noisy_bowl(X):
+    """A bowl with NaN and inf patches, so that the capped best must skip non-finite values."""
+    v = np.sum((X - np.array([1.3, 0.5, 0.55, 2.0])) ** 2, axis=1)
+    v[X[:, 1] > 4.0] = np.nan
+    v[X[:, 3] < -8.0] = np.inf
+    return v
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_max_evals_equals_the_after_the_fact_cut_of_a_full_run(name):
+    from tsompc.study import recorded_run
+
+    n, L = 8, 6
+    for budget in (1, 13, 2 * n, 3 * n + 5):
+        full = make_optimizer(name, LB, UB, n_agents=n, n_iter=L, seed=4)
+        _, X, v, i, best = recorded_run(full, _noisy_bowl, budget, name)
+        rec = Recorder(_noisy_bowl)
+        res = minimize(name, rec, LB, UB, n_agents=n, n_iter=L, seed=4, max_evals=budget)
+        assert res.nfev == res.n_evals == budget == rec.rows.shape[0], (name, budget)
+        np.testing.assert_array_equal(rec.rows, X[:budget])      # the same candidates, in the same order
+        assert res.n_nonfinite == int((~np.isfinite(v[:budget])).sum())
+        assert f"max_evals = {budget}" in res.message
+        if i < 0:                                                 # nothing finite within the budget
+            assert res.f == best == np.inf and not res.success
+            continue
+        assert res.f == pytest.approx(best, rel=1e-15, abs=0), (name, budget)
+        np.testing.assert_array_equal(res.x, X[i])
+        assert res.success
+
+
+@pytest.mark.parametrize("name", ["tso", "hho", "de"])
+def test_max_evals_beyond_the_schedule_changes_nothing(name):
+    a = minimize(name, _noisy_bowl, LB, UB, n_agents=6, n_iter=4, seed=1)
+    b = minimize(name, _noisy_bowl, LB, UB, n_agents=6, n_iter=4, seed=1, max_evals=10 ** 6)
+    assert a.nfev == b.nfev < 10 ** 6 and a.f == b.f and np.array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.history, b.history)
+    assert b.message == a.message
+
+
+def test_max_evals_on_a_batch_boundary_keeps_the_iteration_history():
+    res = minimize("gwo", _noisy_bowl, LB, UB, n_agents=5, n_iter=10, seed=0, max_evals=15)
+    assert res.nfev == 15 and res.nit == 3 and len(res.history) == 3
+    assert res.history_nfev.tolist() == [5, 10, 15]
+
+
+def test_callback_sees_every_batch_and_can_stop_the_run():
+    seen = []
+
+    def cb(r):
+        seen.append((r.nfev, r.f))
+        return r.nfev >= 12
+
+    res = minimize("tso", _noisy_bowl, LB, UB, n_agents=6, n_iter=10, seed=0, callback=cb)
+    assert [s[0] for s in seen] == [6, 12] and res.nfev == 12 and "callback" in res.message
+    assert res.f == seen[-1][1] and res.success
+    full = []
+    minimize("tso", _noisy_bowl, LB, UB, n_agents=6, n_iter=3, seed=0, callback=lambda r: full.append(r.nfev))
+    assert full == [6, 12, 18]                            # a callback returning None never stops it
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"max_evals": 0}, "max_evals must be an integer >= 1"),
+    ({"max_evals": 2.5}, "max_evals must be an integer >= 1"),
+    ({"max_evals": True}, "max_evals must be an integer >= 1"),
+    ({"callback": "print"}, "callback must be callable"),
+])
+def test_bad_budget_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        minimize("tso", _noisy_bowl, LB, UB, n_agents=6, n_iter=2, seed=0, **kwargs)

@@ -73,7 +73,8 @@ def make_optimizer(name: str, lb, ub, n_agents: int = 30, n_iter: int = 50, seed
     return OPTIMIZERS[name.lower()](lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed, **options)
 
 
-def minimize(name: str, f, lb, ub, n_agents: int = 30, n_iter: int = 50, seed=0, **options) -> OptimizeResult:
+def minimize(name: str, f, lb, ub, n_agents: int = 30, n_iter: int = 50, seed=0, *, max_evals: int | None = None,
+             callback=None, **options) -> OptimizeResult:
     """Minimise the population-vectorised ``f`` over the box ``[lb, ub]`` with optimizer ``name``.
 
     Parameters
@@ -90,6 +91,11 @@ def minimize(name: str, f, lb, ub, n_agents: int = 30, n_iter: int = 50, seed=0,
         Iterations (default 50, the paper's §4.1).
     seed : int or numpy.random.Generator, optional
         Seed of the only random generator (default 0).
+    max_evals : int, optional
+        Cap on objective evaluations (default None: the whole schedule); the last batch is
+        cut to it, see :meth:`~tsompc.optim.base.Optimizer.optimize`.
+    callback : callable, optional
+        ``callback(result)`` after every batch; returning True stops the run.
     **options
         Algorithm parameters passed to the class.
 
@@ -107,4 +113,5 @@ def minimize(name: str, f, lb, ub, n_agents: int = 30, n_iter: int = 50, seed=0,
     >>> res.n_evals, len(res.history), bool(res.f < 1e-3)
     (600, 20, True)
     """
-    return make_optimizer(name, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed, **options).optimize(f)
+    opt = make_optimizer(name, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed, **options)
+    return opt.optimize(f, max_evals=max_evals, callback=callback)

@@ -23,7 +23,11 @@ nevergrad's split into public bookkeeping and private hooks):
 * **Budget** -- ``n_iter`` iterations of the algorithm. An iteration may need one
   or several batches (HHO's rapid dives, Mayfly's mating); what an iteration costs
   in evaluations is documented by each class, and ``n_evals`` counts every row that
-  was actually evaluated.
+  was actually evaluated.  :meth:`Optimizer.optimize` also takes ``max_evals``, a cap
+  on objective evaluations: the batch that would cross it is evaluated on its first
+  rows only, so the run spends exactly ``min(max_evals, schedule)`` evaluations and its
+  best is the best among the first ``max_evals`` evaluations of the uncapped run with
+  the same seed.
 * **Non-finite values** -- NaN, +inf and -inf returned by the objective are all
   replaced by +inf, the worst value, before the algorithm sees them (a diverged
   closed loop is simply the worst candidate). ``result.n_nonfinite`` counts them.
@@ -143,6 +147,7 @@ class Optimizer:
         self._pending: np.ndarray | None = None
         self._finished = False  # set by subclasses whose library driver stops by itself
         self._message = ""
+        self._stopped_by: dict = {}  # set by optimize(): {"max_evals": n} or {"callback": True}
 
     # -- public protocol ------------------------------------------------------------
     def ask(self) -> np.ndarray:
@@ -199,7 +204,7 @@ class Optimizer:
             return {"n_iter": self.n_iter}
         if self._finished:
             return {"finished": self._message or "the library driver stopped"}
-        return {}
+        return dict(self._stopped_by)
 
     @property
     def result(self) -> OptimizeResult:
@@ -216,6 +221,11 @@ class Optimizer:
         finite = bool(np.isfinite(self.f_best))
         if done:
             message = f"completed {self.nit} iterations"
+        elif "max_evals" in self._stopped_by:
+            message = (f"stopped after max_evals = {self._stopped_by['max_evals']} evaluations "
+                       f"({self.nit} of {self.n_iter} iterations completed)")
+        elif "callback" in self._stopped_by:
+            message = f"stopped by the callback after {self.nit} of {self.n_iter} iterations"
         elif self._finished:
             message = f"stopped after {self.nit} of {self.n_iter} iterations: {self._message}"
         else:
@@ -227,21 +237,81 @@ class Optimizer:
             x=x, f=self.f_best, fun=self.f_best,
             history=np.array(self._history), history_nfev=np.array(self._history_nfev, dtype=int),
             n_evals=self.n_evals, nfev=self.n_evals, nit=self.nit, n_nonfinite=self.n_nonfinite,
-            success=(done or self._finished) and finite, message=message, name=self.name,
+            success=(done or self._finished or bool(self._stopped_by)) and finite, message=message,
+            name=self.name,
         )
 
-    def optimize(self, fun) -> OptimizeResult:
+    def optimize(self, fun, max_evals: int | None = None, callback=None) -> OptimizeResult:
         """Run ``ask``/``tell`` with ``fun`` until :meth:`stop`; return :attr:`result`.
 
-        ``fun`` maps an (m, d) array to m values.
+        Parameters
+        ----------
+        fun : callable
+            Maps an (m, d) array to m values.
+        max_evals : int, optional
+            Cap on objective evaluations, counted from the start of the run (>= 1; default
+            None: the algorithm's whole schedule).  The batch that would cross the cap is
+            passed to ``fun`` on its first ``max_evals - n_evals`` rows only, those values
+            enter the best-so-far, and the run stops there (the algorithm never sees the
+            cut batch; :meth:`stop` reports ``{"max_evals": max_evals}``).  The result is
+            then the best among the first ``max_evals`` evaluations of the uncapped run with
+            the same seed (first of equal values, NaN and inf as +inf), and ``n_evals`` is
+            ``max_evals``; a schedule shorter than the cap ends as without it, with fewer
+            evaluations.  ``history`` lists completed iterations only.
+        callback : callable, optional
+            Called as ``callback(result)`` with :attr:`result` after every batch told (the
+            cut batch included); returning True stops the run (:meth:`stop` reports
+            ``{"callback": True}``).
+
+        Returns
+        -------
+        OptimizeResult
+            As :attr:`result`.
+
+        Raises
+        ------
+        ValueError
+            If ``max_evals`` is not an integer >= 1, ``callback`` is not callable, or ``fun``
+            returns the wrong number of values.
         """
+        if max_evals is not None:
+            max_evals = positive_int("max_evals", max_evals)
+            if self.n_evals >= max_evals:
+                raise ValueError(f"max_evals must exceed the {self.n_evals} evaluations already made; "
+                                 f"got {max_evals}")
+        if callback is not None and not callable(callback):
+            raise ValueError(f"callback must be callable or None; got {type(callback).__name__}")
         try:
             while not self.stop():
                 X = self.ask()
-                self.tell(X, fun(X))
+                left = None if max_evals is None else max_evals - self.n_evals
+                if left is not None and X.shape[0] > left:
+                    self._tell_cut(X[:left], fun(X[:left].copy()))
+                    self._stopped_by = {"max_evals": max_evals}
+                else:
+                    self.tell(X, fun(X))
+                    if max_evals is not None and self.n_evals >= max_evals and not self.stop():
+                        self._stopped_by = {"max_evals": max_evals}
+                if callback is not None and callback(self.result) is True and not self.stop():
+                    self._stopped_by = {"callback": True}
         finally:
             self.close()
         return self.result
+
+    def _tell_cut(self, X: np.ndarray, f) -> None:
+        """Take the values of the first rows ``X`` of the pending batch into the best-so-far
+        (not into the algorithm) and drop the batch: the end of a capped run."""
+        values = _as_values(f, X.shape[0])
+        bad = ~np.isfinite(values)
+        if bad.any():
+            values = np.where(bad, np.inf, values)
+            self.n_nonfinite += int(bad.sum())
+        self.n_evals += values.size
+        i = int(np.argmin(values))
+        if self.x_best is None or values[i] < self.f_best:
+            self.x_best = X[i].copy()
+            self.f_best = float(values[i])
+        self._pending = None
 
     def close(self) -> None:
         """Release resources (a library driver's thread); a no-op for most optimizers."""
