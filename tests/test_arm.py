@@ -94,8 +94,22 @@ def test_paper_values_and_perturbation():
     np.testing.assert_allclose(arm.inertia([0.0, 0.0]), [[0.208, 0.048], [0.048, 0.016]], atol=1e-15)
     long_heavy = arm.perturbed(length_error=0.5, mass_error=0.5)
     np.testing.assert_allclose(long_heavy.params, [1.2, 0.6, 0.15, 0.15])
-    with pytest.raises(ValueError, match="length_error must be a finite number > -1"):
+    with pytest.raises(ValueError, match=r"length_error must be a finite number in \(-1, inf\)"):
         arm.perturbed(length_error=-1.0)
+
+
+@pytest.mark.parametrize("name", ["length_error", "mass_error"])
+@pytest.mark.parametrize("value", ["x", None, np.nan, np.inf, True, -1.5])
+def test_bad_perturbations_name_the_error(name, value):
+    with pytest.raises(ValueError, match=rf"{name} must be a finite number in \(-1, inf\); got"):
+        TwoLinkArm().perturbed(**{name: value})
+
+
+def test_a_perturbation_out_of_the_physical_range_names_the_error_and_the_parameter():
+    with pytest.raises(ValueError, match=r"mass_error = -0.999 makes m1 = 0.0001 kg, outside its range \[0.001, 100\]"):
+        TwoLinkArm().perturbed(mass_error=-0.999)
+    with pytest.raises(ValueError, match=r"length_error = 1000.0 makes l1 = 800.8 m, outside its range \[0.01, 100\] m"):
+        TwoLinkArm().perturbed(length_error=1000.0)
 
 
 def test_joint_positions():
@@ -105,10 +119,25 @@ def test_joint_positions():
 
 
 @pytest.mark.parametrize("name", ["l1", "l2", "m1", "m2"])
-@pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf, "a"])
-def test_bad_parameters_name_the_parameter(name, value):
-    with pytest.raises(ValueError, match=f"{name} must be a finite number > 0"):
+@pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf, "a", True, np.True_, 1e-200, 1e200, None])
+def test_bad_parameters_name_the_parameter_and_its_range(name, value):
+    rng = r"\[0.01, 100\] m" if name[0] == "l" else r"\[0.001, 100\] kg"
+    with pytest.raises(ValueError, match=rf"{name} must be a finite number in {rng}; got"):
         TwoLinkArm(**{name: value})
+
+
+@pytest.mark.parametrize("params", [(0.01, 100.0, 0.001, 100.0), (100.0, 0.01, 100.0, 0.001), (0.01, 0.01, 0.001, 0.001),
+                                    (100.0, 100.0, 100.0, 100.0)])
+def test_the_range_ends_give_finite_accurate_dynamics(params):
+    """At the corners of LENGTH_RANGE x MASS_RANGE Eq 1 stays finite and D^-1 accurate (no cancelled zero)."""
+    arm = TwoLinkArm(*params)
+    for q2 in (0.0, 1e-3, 1.0):
+        x = np.array([0.0, q2, 0.5, -0.5])
+        u = np.array([3.0, -2.0])
+        qdd = arm.forward_dynamics(x, u)[2:]
+        D, C = arm.inertia(x[:2]), arm.coriolis(x[:2], x[2:])
+        assert np.all(np.isfinite(qdd))
+        np.testing.assert_allclose(D @ qdd + C @ x[2:], u, rtol=1e-3, atol=1e-9 * np.abs(D).max() * np.abs(qdd).max())
 
 
 def test_bad_states():
@@ -119,3 +148,9 @@ def test_bad_states():
         arm.coriolis([0.0, 0.0], [np.nan, 0.0])
     with pytest.raises(ValueError, match="u has the wrong shape"):
         arm.forward_dynamics(np.zeros(4), np.zeros(4))
+
+
+def test_forward_dynamics_refuses_torques_beyond_the_limit():
+    with pytest.raises(ValueError, match=r"u must lie in \[-1e\+09, 1e\+09\] N m"):
+        TwoLinkArm().forward_dynamics(np.zeros(4), [1e300, 1e300])
+    assert np.all(np.isfinite(TwoLinkArm().forward_dynamics(np.zeros(4), [1e9, 1e9])))

@@ -183,6 +183,32 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="x0 must be finite"):
         simulate(Recorder(), Plant(), step(), x0=[np.nan, 0, 0, 0])
 
+
+@pytest.mark.parametrize("bad, match", [
+    (object(), "controller must have n_agents, preview and a control"),
+    (type("NoControl", (), {"n_agents": 1, "preview": 0})(), "NoControl without control"),
+    (type("BoolAgents", (), {"n_agents": True, "preview": 0, "control": lambda self, x, r, a: x[:, :2]})(),
+     "controller.n_agents must be an integer >= 1; got True"),
+    (type("NegPreview", (), {"n_agents": 1, "preview": -1, "control": lambda self, x, r, a: x[:, :2]})(),
+     "controller.preview must be an integer >= 0; got -1"),
+])
+def test_a_non_controller_is_a_type_error_naming_the_argument(bad, match):
+    with pytest.raises(TypeError, match=match):
+        simulate(bad, Plant(), step())
+
+
+@pytest.mark.parametrize("P, duration", [(1, 1e9), (200, 600.0)])
+def test_too_many_samples_are_refused_before_allocating(P, duration):
+    """1e9 s at 10 ms would be 1e11 samples (3 TB of states); 200 loops over 600 s is 1.2e7 samples x loops."""
+    import time
+
+    ctrl = JointPD(kp=[1.0] * P)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"duration / Ts gives .* at most 10000000 samples x loops"):
+        simulate(ctrl, Plant(), step(), duration=duration)
+    assert time.perf_counter() - t0 < 1.0
+    simulate(JointPD(kp=[1.0] * 2), Plant(), step(), duration=0.05)      # a small run still goes
+
     class WrongShape(Recorder):
         def control(self, x, r, a):
             return np.zeros(2)

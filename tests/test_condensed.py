@@ -242,8 +242,13 @@ def test_runaway_state_fails_loudly_not_silently():
     with pytest.raises(MPCSolverError, match="not positive definite"):
         CondensedMPC([16.0, 16.0, 0.8, 0.8], [0, 0]).control(x, r)
     assert np.isnan(CondensedMPC([16.0, 16.0, 0.8, 0.8], [0, 0], on_failure="nan").control(x, r)).all()
-    with pytest.raises(MPCSolverError, match="solver status 'infeasible'"):
+    with pytest.raises(MPCSolverError, match=r"broke down numerically \(overflow\)"):
         CvxpyMPC([16.0, 16.0, 0.8, 0.8], [0, 0]).control(x, r)   # the reference fails there too
+
+
+def test_the_compiled_loop_refuses_too_many_samples_before_allocating():
+    with pytest.raises(ValueError, match="duration / Ts gives 100000001 samples"):
+        CondensedMPC([1.0] * 4, [0, 0]).simulate(Plant(), step(), duration=1e6)
 
 
 # -- bad input ------------------------------------------------------------------------------

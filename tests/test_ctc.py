@@ -253,3 +253,9 @@ def test_table1_gains_rejects_bad_input(printed, reading, match):
 def test_table1_gains_needs_an_explicit_reading():
     with pytest.raises(TypeError):
         table1_gains("GWO-CTC")
+
+
+@pytest.mark.parametrize("bad", [1e300, 2e9])
+def test_u_max_beyond_the_torque_limit_is_refused(bad):
+    with pytest.raises(ValueError, match=r"u_max must be a finite number in \(0, 1e\+09\] N m"):
+        ComputedTorque(TwoLinkArm(), kp=[1, 1], kd=[1, 1], u_max=bad)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tsompc import Plant, TwoLinkArm, lpv_matrices, discretize, simulate, step
-from tsompc.mpc import CLARABEL_OPTIONS, READINGS, CvxpyMPC, MPCSolverError, paper_weights
+from tsompc.mpc import CLARABEL_OPTIONS, READINGS, CvxpyMPC, MPCNumericalError, MPCSolverError, paper_weights
 
 SETPOINT = np.tile([1.0, 1.0, 0.0, 0.0], (11, 1))
 RNG = np.random.default_rng(3)
@@ -148,6 +148,12 @@ def test_population_with_own_model_arms_equals_single_designs():
     (dict(Q=[1, 1, 1, 1], R=[0, 0], horizon=2.5), "horizon must be an integer >= 1"),
     (dict(Q=[1, 1, 1, 1], R=[0, 0], Ts=0.0), "Ts must be a finite number > 0"),
     (dict(Q=[1, 1, 1, 1], R=[0, 0], u_max=-5), "u_max must be a finite number > 0"),
+    (dict(Q=[1, 1, 1, 1], R=[0, 0], u_max=1e300), r"u_max must be a finite number in \(0, 1e\+09\] N m; got 1e\+300"),
+    (dict(Q=[1, 1, 1, 1], R=[0, 0], u_max=True), "u_max must be a finite number > 0; got True"),
+    (dict(Q=[1, 1, 1, 1], R=[0, 0], Ts=1e-200), r"Ts must be a finite number in \[1e-06, 10\] s"),
+    (dict(Q=[1, 1, 1, 1], R=[0, 0], horizon=10 ** 6), r"horizon must be an integer in \[1, 1000\]"),
+    (dict(Q=[1e300, 1, 1, 1], R=[0, 0]), "Q must be at most MAX_WEIGHT = 1e\\+12"),
+    (dict(Q=[1, 1, 1, 1], R=[0, 1e13]), "R must be at most MAX_WEIGHT = 1e\\+12"),
     (dict(Q=[1, 1, 1, 1], R=[0, 0], discretization="tustin"), "discretization must be one of"),
     (dict(Q=[1, 1, 1, 1], R=[0, 0], arm="arm"), "arm must be a TwoLinkArm"),
 ])
@@ -166,3 +172,18 @@ def test_bad_state_and_reference():
         mpc.control(np.zeros(4), SETPOINT[:5])
     with pytest.raises(ValueError, match=r"x has the wrong shape; expected \(1, 4\)"):
         mpc.control(np.zeros((2, 4)), SETPOINT)
+
+
+def test_an_overflowing_problem_is_a_numerical_error_naming_the_weights_not_infeasible():
+    """At joint rates of hundreds of rad/s the frozen model grows by orders of magnitude over the
+    horizon; Clarabel then calls the (always feasible) problem infeasible."""
+    x = np.array([0.0, 1.0, 0.0, -640.0])
+    r = np.tile([3.0, -3.0, 0.0, 0.0], (11, 1))
+    mpc = CvxpyMPC([16.0, 16.0, 0.8, 0.8], [0, 0])
+    with pytest.raises(MPCNumericalError, match=r"broke down numerically \(overflow\), it is not infeasible") as info:
+        mpc.control(x, r)
+    msg = str(info.value)
+    assert "Q = [16.0, 16.0, 0.8, 0.8], R = [0.0, 0.0]" in msg and "status 'infeasible'" in msg
+    h_max = float(msg.split("max|H| = ")[1].split()[0])
+    assert h_max > 1e12                                     # the Hessian scale it names is the real one
+    assert isinstance(info.value, MPCSolverError)           # callers catching solver errors still do

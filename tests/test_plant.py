@@ -74,6 +74,9 @@ def test_step_size_memory_is_reset():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"Ts": 0.0}, "Ts must be a finite number > 0"),
+    ({"Ts": True}, "Ts must be a finite number > 0; got True"),
+    ({"Ts": 1e-200}, r"Ts must be a finite number in \[1e-06, 10\] s; got 1e-200"),
+    ({"Ts": 1e3}, r"Ts must be a finite number in \[1e-06, 10\] s; got 1000"),
     ({"rtol": -1.0}, "rtol must be a finite number > 0"),
     ({"max_substeps": 0}, "max_substeps must be an integer >= 1"),
     ({"arm": []}, "arm must be a TwoLinkArm"),
@@ -111,3 +114,11 @@ def test_euler_integrator_is_one_forward_euler_step():
 def test_mismatched_torque_rows_are_named():
     with pytest.raises(ValueError, match="u must hold one torque row or one per state; got 2 rows for 3 states"):
         Plant(ARM).step(np.zeros((3, 4)), np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize("u", [[1e300, 0.0], [0.0, -2e9], [[0.0, 0.0], [1e10, 0.0]]])
+def test_torques_beyond_the_limit_are_refused_not_integrated_to_nan(u):
+    x = np.zeros((np.shape(u)[0], 4)) if np.ndim(u) == 2 else np.zeros(4)
+    with pytest.raises(ValueError, match=r"u must lie in \[-1e\+09, 1e\+09\] N m \(TORQUE_LIMIT\)"):
+        Plant().step(x, u)
+    assert np.all(np.isfinite(Plant().step(np.zeros(4), [1e6, -1e6])))   # a large torque inside it integrates

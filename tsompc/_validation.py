@@ -9,29 +9,87 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["positive_scalar", "nonnegative_scalar", "finite_array", "as_batch", "positive_int"]
+__all__ = ["positive_scalar", "nonnegative_scalar", "scalar_in", "finite_array", "as_batch", "positive_int",
+           "check_samples", "sample_time", "bounded_positive", "MAX_SAMPLES", "TS_RANGE"]
+
+#: Allowed sampling periods in s: from 1 us (below it the MPC's input matrix ``B_d ~ Ts`` and
+#: its Hessian underflow to singular) to 10 s (far slower than the arm's dynamics).
+TS_RANGE = (1e-6, 10.0)
+
+#: Largest number of samples times closed loops one simulation may hold (10**7): its state
+#: and torque records take 48 bytes each, about 480 MB at the limit.
+MAX_SAMPLES = 10 ** 7
+
+
+def _real(name: str, value, message: str) -> float:
+    """``value`` as a float; a bool, a string or anything ``float`` refuses raises ``message``."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ValueError(message)
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(message) from None
 
 
 def positive_scalar(name: str, value) -> float:
-    """Return ``value`` as a float, or raise if it is not finite and > 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number > 0; got {value!r}") from None
+    """Return ``value`` as a float, or raise if it is not a finite number > 0 (a bool is not one)."""
+    v = _real(name, value, f"{name} must be a finite number > 0; got {value!r}")
     if not np.isfinite(v) or v <= 0.0:
         raise ValueError(f"{name} must be a finite number > 0; got {value!r}")
     return v
 
 
 def nonnegative_scalar(name: str, value) -> float:
-    """Return ``value`` as a float, or raise if it is not finite and >= 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number >= 0; got {value!r}") from None
+    """Return ``value`` as a float, or raise if it is not a finite number >= 0 (a bool is not one)."""
+    v = _real(name, value, f"{name} must be a finite number >= 0; got {value!r}")
     if not np.isfinite(v) or v < 0.0:
         raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
     return v
+
+
+def scalar_in(name: str, value, low: float, high: float, unit: str = "", *, low_open: bool = False) -> float:
+    """Return ``value`` as a float, or raise if it is not a finite number in ``[low, high]``.
+
+    ``(low, high]`` with ``low_open``.  The message names ``name``, the interval and its
+    ``unit``, e.g. ``l1 must be a finite number in [0.01, 100] m; got 1e-200``.
+    """
+    interval = (f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high == np.inf else ']'}"
+                + (f" {unit}" if unit else ""))
+    message = f"{name} must be a finite number in {interval}; got {value!r}"
+    v = _real(name, value, message)
+    if not np.isfinite(v) or v > high or v < low or (low_open and v == low):
+        raise ValueError(message)
+    return v
+
+
+def sample_time(value, name: str = "Ts") -> float:
+    """Return the sampling period ``value`` in s, or raise if it is not in :data:`TS_RANGE`.
+
+    A value that is not a finite number > 0 gets :func:`positive_scalar`'s message.
+    """
+    positive_scalar(name, value)
+    return scalar_in(name, value, TS_RANGE[0], TS_RANGE[1], "s")
+
+
+def bounded_positive(name: str, value, high: float, unit: str = "") -> float:
+    """Return ``value`` as a float in ``(0, high]``, or raise naming ``name`` and the interval.
+
+    A value that is not a finite number > 0 gets :func:`positive_scalar`'s message.
+    """
+    positive_scalar(name, value)
+    return scalar_in(name, value, 0.0, high, unit, low_open=True)
+
+
+def check_samples(n_samples: int, n_loops: int = 1, what: str = "duration / Ts") -> None:
+    """Raise ``ValueError`` before allocating more than :data:`MAX_SAMPLES` samples x loops.
+
+    ``what`` names the arguments that set ``n_samples`` (e.g. ``"duration / Ts"``).
+    """
+    total = int(n_samples) * max(int(n_loops), 1)
+    if total > MAX_SAMPLES:
+        raise ValueError(f"{what} gives {int(n_samples)} samples for {int(n_loops)} closed loop(s), "
+                         f"{total} in all; at most {MAX_SAMPLES} samples x loops are allowed in one run "
+                         "(shorten the duration, sample more slowly or split the population)")
 
 
 def positive_int(name: str, value, minimum: int = 1) -> int:

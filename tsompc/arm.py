@@ -22,9 +22,35 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ._validation import finite_array, positive_scalar
+from ._validation import finite_array, scalar_in
 
-__all__ = ["TwoLinkArm", "dynamics_terms", "accelerations"]
+__all__ = ["TwoLinkArm", "dynamics_terms", "accelerations", "LENGTH_RANGE", "MASS_RANGE", "TORQUE_LIMIT"]
+
+#: Allowed link lengths in m.  With lengths and masses inside these ranges the determinant of
+#: D(q), ``m2 l1^2 l2^2 (m1 + m2 sin^2 q2)``, computed by :func:`dynamics_terms` as
+#: ``d11 d22 - d12^2`` keeps at least three correct digits (worst case: the longest l2 and
+#: the heaviest m2 on the shortest l1 and the lightest m1, with q2 = 0), so Eq 1 never
+#: divides by a cancelled zero; outside them (1e-200, 1e200) it gives ZeroDivisionError or
+#: NaN.  The paper's arm (0.8 m, 0.4 m) and every perturbation of §4.4 lie well inside.
+LENGTH_RANGE = (1e-2, 1e2)
+#: Allowed point masses in kg (see :data:`LENGTH_RANGE`).
+MASS_RANGE = (1e-3, 1e2)
+#: Largest joint torque in N m that Eq 1 is evaluated for (and largest torque bound
+#: ``u_max`` of a controller): two million times the paper's 500 N m bound, so that a bound
+#: of 1e9 can still stand for "unconstrained".  Within it the accelerations of every arm of
+#: :data:`LENGTH_RANGE` x :data:`MASS_RANGE` stay below about 1e27 rad/s^2 (finite; a sample
+#: that runs away is still returned as NaN by the plant's ``max_substeps`` guard); torques
+#: like 1e300 make them overflow to inf.
+TORQUE_LIMIT = 1e9
+
+
+def check_torques(name: str, u) -> np.ndarray:
+    """``u`` as a finite float array with ``|u| <= TORQUE_LIMIT``, or ``ValueError`` naming ``name``."""
+    u = finite_array(name, u, (2,))
+    if u.size and np.abs(u).max() > TORQUE_LIMIT:
+        raise ValueError(f"{name} must lie in [-{TORQUE_LIMIT:g}, {TORQUE_LIMIT:g}] N m (TORQUE_LIMIT); "
+                         f"got a torque of {np.abs(u).max():g}")
+    return u
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -102,7 +128,10 @@ class TwoLinkArm:
     Raises
     ------
     ValueError
-        If a parameter is not a finite number > 0; the message names it.
+        If a parameter is not a finite number (a bool is not one) inside its range, lengths
+        in :data:`LENGTH_RANGE` ``[0.01, 100]`` m and masses in :data:`MASS_RANGE`
+        ``[0.001, 100]`` kg (ranges inside which D(q) is inverted accurately); the message
+        names the parameter and the range.
 
     Examples
     --------
@@ -118,7 +147,8 @@ class TwoLinkArm:
 
     def __post_init__(self):
         for name in ("l1", "l2", "m1", "m2"):
-            object.__setattr__(self, name, positive_scalar(name, getattr(self, name)))
+            (low, high), unit = (LENGTH_RANGE, "m") if name[0] == "l" else (MASS_RANGE, "kg")
+            object.__setattr__(self, name, scalar_in(name, getattr(self, name), low, high, unit))
 
     @property
     def params(self) -> np.ndarray:
@@ -129,14 +159,27 @@ class TwoLinkArm:
         """The same arm with both lengths scaled by ``1 + length_error`` and both masses by
         ``1 + mass_error`` (the ±50 % errors of §4.4 are ``±0.5``).
 
-        Errors must lie in (-1, inf) so that every parameter stays positive.
+        Parameters
+        ----------
+        length_error, mass_error : float, optional
+            Relative errors, finite numbers > -1 (default 0).
+
+        Raises
+        ------
+        ValueError
+            If an error is not a finite number > -1, or the perturbed arm leaves
+            :data:`LENGTH_RANGE` or :data:`MASS_RANGE`; the message names the error.
         """
-        for name, e in (("length_error", length_error), ("mass_error", mass_error)):
-            e = float(e)
-            if not np.isfinite(e) or e <= -1.0:
-                raise ValueError(f"{name} must be a finite number > -1; got {e!r}")
-        kl, km = 1.0 + float(length_error), 1.0 + float(mass_error)
-        return TwoLinkArm(self.l1 * kl, self.l2 * kl, self.m1 * km, self.m2 * km)
+        kl = 1.0 + scalar_in("length_error", length_error, -1.0, np.inf, low_open=True)
+        km = 1.0 + scalar_in("mass_error", mass_error, -1.0, np.inf, low_open=True)
+        values = {"l1": self.l1 * kl, "l2": self.l2 * kl, "m1": self.m1 * km, "m2": self.m2 * km}
+        for name, v in values.items():
+            (low, high), unit = (LENGTH_RANGE, "m") if name[0] == "l" else (MASS_RANGE, "kg")
+            if not low <= v <= high:
+                error = "length_error" if name[0] == "l" else "mass_error"
+                raise ValueError(f"{error} = {length_error if name[0] == 'l' else mass_error!r} makes {name} = {v:g} "
+                                 f"{unit}, outside its range [{low:g}, {high:g}] {unit}")
+        return TwoLinkArm(**values)
 
     # -- Eq 11 ---------------------------------------------------------------------------
     def _terms(self, q, qd):
@@ -165,10 +208,15 @@ class TwoLinkArm:
         ----------
         x : array_like, shape (..., 4)
         u : array_like, shape (..., 2)
-            Joint torques in N m.
+            Joint torques in N m, ``|u| <= TORQUE_LIMIT`` (1e9).
+
+        Raises
+        ------
+        ValueError
+            On a wrong shape, a non-finite entry or a torque beyond :data:`TORQUE_LIMIT`.
         """
         x = finite_array("x", x, (4,))
-        u = finite_array("u", u, (2,))
+        u = check_torques("u", u)
         lead = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
         x = np.broadcast_to(x, lead + (4,))
         u = np.broadcast_to(u, lead + (2,))

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_batch, positive_scalar
+from ._validation import as_batch, check_samples, positive_scalar
 from .plant import Plant
 from .trajectories import Trajectory
 
@@ -274,11 +274,16 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
 
     Raises
     ------
+    TypeError
+        If ``controller`` lacks ``n_agents``, ``preview`` or a callable ``control`` (the
+        message names the argument and what is missing).
     ValueError
         On a plant that is not a :class:`~tsompc.plant.Plant`, a sample-time or population
-        mismatch, a bad duration, bound or ``x0``, a noise or disturbance object without the
-        methods above or returning the wrong shape or non-finite values, or a controller
-        returning torques of the wrong shape.
+        mismatch, a bad duration, bound or ``x0``, a run of more than
+        :data:`~tsompc._validation.MAX_SAMPLES` (1e7) samples x loops (checked before
+        anything is allocated), a noise or disturbance object without the methods above or
+        returning the wrong shape or non-finite values, or a controller returning torques
+        of the wrong shape.
 
     Examples
     --------
@@ -291,20 +296,17 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     """
     if not isinstance(plant, Plant):
         raise ValueError(f"plant must be a tsompc.plant.Plant; got {type(plant).__name__}")
+    P, H = check_controller(controller)
     Ts_c = getattr(controller, "Ts", None)
     if Ts_c is not None and abs(float(Ts_c) - plant.Ts) > 1e-12 * plant.Ts:
         raise ValueError(f"the controller samples at Ts = {Ts_c} but the plant at Ts = {plant.Ts}; they must agree")
     duration = positive_scalar("duration", duration)
     q_bound = positive_scalar("q_bound", q_bound)
     qd_bound = positive_scalar("qd_bound", qd_bound)
-    P = int(controller.n_agents)
     if plant.n_plants not in (1, P):
         raise ValueError(f"plant holds {plant.n_plants} arms but the controller drives {P} loops")
     Ts = plant.Ts
-    K = int(round(duration / Ts))
-    if K < 1:
-        raise ValueError(f"duration must be at least one sample Ts = {Ts}; got {duration}")
-    H = int(controller.preview)
+    K = loop_samples(duration, Ts, P, H)
     R, Acc = reference.sample(Ts, K + H + 1)
     x = np.zeros((P, 4)) if x0 is None else as_batch("x0", x0, 4)
     x = np.ascontiguousarray(np.broadcast_to(x, (P, 4)), dtype=float)
@@ -349,6 +351,32 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     t = np.arange(K + 1) * Ts
     return Response(t=t, x=X, u=U, r=R[:K + 1].copy(), diverged=diverged_at >= 0, diverged_at=diverged_at,
                     failed=failed_at >= 0, failed_at=failed_at)
+
+
+def check_controller(controller) -> tuple[int, int]:
+    """``(n_agents, preview)`` of a closed-loop controller, or ``TypeError`` naming what it lacks."""
+    missing = [a for a in ("n_agents", "preview") if not hasattr(controller, a)]
+    if not callable(getattr(controller, "control", None)):
+        missing.append("control(x, r, a)")
+    if missing:
+        raise TypeError(f"controller must have n_agents, preview and a control(x, r, a) method (see "
+                        f"tsompc.closed_loop); got {type(controller).__name__} without {', '.join(missing)}")
+    P, H = controller.n_agents, controller.preview
+    for name, v, low in (("n_agents", P, 1), ("preview", H, 0)):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < low:
+            raise TypeError(f"controller.{name} must be an integer >= {low}; got {v!r}")
+    return int(P), int(H)
+
+
+def loop_samples(duration: float, Ts: float, n_loops: int, preview: int) -> int:
+    """``K = round(duration / Ts)`` (>= 1), refused before any allocation if the run would hold
+    more than :data:`~tsompc._validation.MAX_SAMPLES` samples x loops."""
+    K = int(round(duration / Ts))
+    if K < 1:
+        raise ValueError(f"duration must be at least one sample Ts = {Ts}; got {duration}")
+    check_samples(K + 1, n_loops)
+    check_samples(K + preview + 1, 1, "duration / Ts + the controller's preview")
+    return K
 
 
 def _check_model(name: str, model, methods: tuple[str, ...]) -> None:

@@ -66,7 +66,7 @@ import numpy as np
 
 from ._validation import as_batch, finite_array, positive_int, positive_scalar
 from .arm import TwoLinkArm, dynamics_terms
-from .closed_loop import Response
+from .closed_loop import Response, loop_samples
 from .closed_loop import simulate as _reference_loop
 from .lpv import DISCRETIZATIONS
 from .mpc import MPCSolverError, as_states, check_window, mpc_design
@@ -685,9 +685,7 @@ class CondensedMPC:
         if abs(plant.Ts - self.Ts) > 1e-15 * self.Ts:
             raise ValueError(f"plant.Ts = {plant.Ts} differs from the controller's Ts = {self.Ts}")
         Ts = self.Ts
-        K = int(round(duration / Ts))
-        if K < 1:
-            raise ValueError(f"duration must be at least one sample Ts = {Ts}; got {duration}")
+        K = loop_samples(duration, Ts, P, self.horizon)
         Rref, _ = reference.sample(Ts, K + self.horizon + 1)
         x = np.zeros((P, 4)) if x0 is None else as_batch("x0", x0, 4)
         x = np.ascontiguousarray(np.broadcast_to(x, (P, 4)), dtype=float)

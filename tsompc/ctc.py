@@ -25,8 +25,8 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
-from ._validation import positive_int, positive_scalar
-from .arm import TwoLinkArm, dynamics_terms
+from ._validation import bounded_positive, positive_int, positive_scalar
+from .arm import TORQUE_LIMIT, TwoLinkArm, dynamics_terms
 
 __all__ = ["ComputedTorque", "table1_gains", "error_law", "PAPER_TABLE1_CTC", "READINGS", "ERROR_LAWS"]
 
@@ -105,8 +105,9 @@ class ComputedTorque:
         settles and its FoD is inf) rather than stopping a tuning run.
     u_max : float, optional
         Torque limit in N m: every torque is clipped to ``[-u_max, u_max]`` per joint, the
-        actuator of the MPC (500 N m, §4.1). Default None: unbounded, as the paper's CTC
-        (its tuned designs stay within 13 N m on the step, chapter "Tuning the controllers").
+        actuator of the MPC (500 N m, §4.1), in ``(0, TORQUE_LIMIT]`` (1e9 N m). Default None:
+        unbounded, as the paper's CTC (its tuned designs stay within 13 N m on the step,
+        chapter "Tuning the controllers").
 
     Attributes
     ----------
@@ -121,7 +122,7 @@ class ComputedTorque:
     ValueError
         If ``model_arm`` is not a TwoLinkArm, or a gain is negative, non-finite or of
         the wrong shape, or ``kp`` and ``kd`` hold different numbers of designs, or
-        ``u_max`` is not a finite number > 0.
+        ``u_max`` is not a finite number in ``(0, 1e9]`` N m.
 
     Examples
     --------
@@ -135,7 +136,7 @@ class ComputedTorque:
     def __init__(self, model_arm: TwoLinkArm, kp, kd, u_max: float | None = None):
         if not isinstance(model_arm, TwoLinkArm):
             raise ValueError(f"model_arm must be a TwoLinkArm; got {type(model_arm).__name__}")
-        self.u_max = None if u_max is None else positive_scalar("u_max", u_max)
+        self.u_max = None if u_max is None else bounded_positive("u_max", u_max, TORQUE_LIMIT, "N m")
         kp = _gains("kp", kp)
         kd = _gains("kd", kd)
         try:

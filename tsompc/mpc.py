@@ -41,11 +41,20 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import finite_array, positive_int, positive_scalar
-from .arm import TwoLinkArm
+from ._validation import bounded_positive, finite_array, positive_int, sample_time
+from .arm import TORQUE_LIMIT, TwoLinkArm
 from .lpv import DISCRETIZATIONS, discretize, lpv_matrices
 
-__all__ = ["paper_weights", "READINGS", "MPCSolverError", "CvxpyMPC", "mpc_design"]
+__all__ = ["paper_weights", "READINGS", "MPCSolverError", "MPCNumericalError", "CvxpyMPC", "mpc_design",
+           "MAX_HORIZON", "MAX_WEIGHT"]
+
+#: Longest prediction horizon ``Hp`` (samples): the condensed engine holds ``Gamma``
+#: (4 Hp x 2 Hp) and ``H`` (2 Hp x 2 Hp), 96 MB at the limit; the paper's is 10.
+MAX_HORIZON = 1000
+#: Largest entry of the weight diagonals ``Q`` and ``R``.  Only the ratios of the weights shape
+#: the optimal move, so the bound costs nothing, and it keeps the QP data (weights times
+#: ``|Gamma|^2``) from overflowing.
+MAX_WEIGHT = 1e12
 
 #: Readings accepted by :func:`paper_weights`.
 READINGS = ("as-printed", "swapped")
@@ -62,6 +71,12 @@ CLARABEL_OPTIONS = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-1
 class MPCSolverError(RuntimeError):
     """An MPC problem was not solved to optimality (solver status, iteration cap, or a
     Hessian that is not positive definite); no move is returned."""
+
+
+class MPCNumericalError(MPCSolverError):
+    """The solver gave up on an MPC problem for numerical reasons (a Hessian that overflows the
+    working precision) and reported a status such as ``"infeasible"`` that the problem, always
+    feasible, cannot have; the message names the weights and the size of the QP data."""
 
 
 def paper_weights(Q1, Q2, R1, R2, *, reading: str) -> tuple[np.ndarray, np.ndarray]:
@@ -119,8 +134,13 @@ def mpc_design(Q, R, arm, horizon: int, Ts: float, u_max: float, discretization:
     """Validate one controller design (shared by both engines); see :class:`CvxpyMPC`.
 
     Returns ``(Q (P, 4), R (P, 2), arms (list of P or 1 TwoLinkArm), horizon, Ts, u_max,
-    discretization, P)``.  The state weights must be > 0 (so that the condensed Hessian is
-    positive definite even with ``R = 0``), the input weights >= 0.
+    discretization, P)``.  The state weights must be in ``(0, MAX_WEIGHT]`` (> 0 so that the
+    condensed Hessian is positive definite even with ``R = 0``), the input weights in
+    ``[0, MAX_WEIGHT]`` (:data:`MAX_WEIGHT` = 1e12), ``horizon`` an integer in
+    ``[1, MAX_HORIZON]`` (1000), ``Ts`` in ``[1e-6, 10]`` s
+    (:data:`tsompc._validation.TS_RANGE`) and ``u_max`` in ``(0, TORQUE_LIMIT]``
+    (:data:`tsompc.arm.TORQUE_LIMIT` = 1e9 N m).  Raises ``ValueError`` naming the argument
+    and its range otherwise.
     """
     Q = finite_array("Q", Q, (4,))
     R = finite_array("R", R, (2,))
@@ -131,6 +151,10 @@ def mpc_design(Q, R, arm, horizon: int, Ts: float, u_max: float, discretization:
         raise ValueError(f"Q (the diagonal of the state weight) must be > 0 in every entry; got {Q.tolist()!r}")
     if np.any(R < 0):
         raise ValueError(f"R (the diagonal of the input weight) must be >= 0 in every entry; got {R.tolist()!r}")
+    for name, w in (("Q", Q), ("R", R)):
+        if np.any(w > MAX_WEIGHT):
+            raise ValueError(f"{name} must be at most MAX_WEIGHT = {MAX_WEIGHT:g} in every entry (only the ratios "
+                             f"of the weights matter); got {w.tolist()!r}")
     arms = [arm] if isinstance(arm, TwoLinkArm) else list(arm) if isinstance(arm, Sequence) else None
     if not arms or not all(isinstance(a, TwoLinkArm) for a in arms):
         raise ValueError("arm must be a TwoLinkArm or a non-empty sequence of TwoLinkArm")
@@ -142,8 +166,10 @@ def mpc_design(Q, R, arm, horizon: int, Ts: float, u_max: float, discretization:
     Q = np.ascontiguousarray(np.broadcast_to(Q.reshape(-1, 4), (P, 4)))
     R = np.ascontiguousarray(np.broadcast_to(R.reshape(-1, 2), (P, 2)))
     horizon = positive_int("horizon", horizon)
-    Ts = positive_scalar("Ts", Ts)
-    u_max = positive_scalar("u_max", u_max)
+    if horizon > MAX_HORIZON:
+        raise ValueError(f"horizon must be an integer in [1, {MAX_HORIZON}] (MAX_HORIZON); got {horizon}")
+    Ts = sample_time(Ts)
+    u_max = bounded_positive("u_max", u_max, TORQUE_LIMIT, "N m")
     if discretization not in DISCRETIZATIONS:
         raise ValueError(f"discretization must be one of {DISCRETIZATIONS}; got {discretization!r}")
     return Q, R, arms, horizon, Ts, u_max, discretization, P
@@ -169,6 +195,10 @@ def as_states(x, n_agents: int) -> np.ndarray:
     return np.ascontiguousarray(x)
 
 
+#: CVXPY statuses that Eq 6 (always feasible, bounded below) cannot have: numerical breakdowns.
+_IMPOSSIBLE = ("infeasible", "infeasible_inaccurate", "unbounded", "unbounded_inaccurate")
+
+
 class CvxpyMPC:
     """LPV-MPC of Eq 4-6 as one parameterised (DPP) CVXPY problem, solved by Clarabel.
 
@@ -176,18 +206,18 @@ class CvxpyMPC:
     ----------
     Q : array_like, shape (4,) or (P, 4)
         Diagonal of the state weight, ``[q_angle, q_angle, q_velocity, q_velocity]``
-        (see :func:`paper_weights`); every entry > 0.
+        (see :func:`paper_weights`); every entry in ``(0, MAX_WEIGHT]`` (1e12).
     R : array_like, shape (2,) or (P, 2)
-        Diagonal of the input weight; entries >= 0 (``R = 0`` is allowed).
+        Diagonal of the input weight; entries in ``[0, MAX_WEIGHT]`` (``R = 0`` is allowed).
     arm : TwoLinkArm or sequence of TwoLinkArm, optional
         The controller's *model* of the arm (default the nominal arm); it may differ
         from the plant's (§4.4).  One for all agents or one per agent.
     horizon : int, optional
-        Prediction and control horizon ``Hp`` (default 10, §4.1); >= 1.
+        Prediction and control horizon ``Hp`` (default 10, §4.1); in ``[1, MAX_HORIZON]`` (1000).
     Ts : float, optional
-        Sampling period in s (default 0.01).
+        Sampling period in s (default 0.01), in ``[1e-6, 10]``.
     u_max : float, optional
-        Torque bound, ``-u_max <= u <= u_max`` (default 500 N m).
+        Torque bound, ``-u_max <= u <= u_max`` (default 500 N m), in ``(0, 1e9]``.
     discretization : {"zoh", "paper", "paper-pinv-Ad", "euler"}, optional
         Method of :func:`tsompc.lpv.discretize` for Eq 3 (default ``"zoh"``).
     solver_options : dict, optional
@@ -208,7 +238,11 @@ class CvxpyMPC:
     -----
     The agents of a population are solved one problem at a time on the same compiled
     problem.  Every solve is checked: a status other than ``"optimal"`` raises
-    :class:`MPCSolverError`.
+    :class:`MPCSolverError`.  Eq 6 is always feasible (``U = 0`` meets every constraint), so
+    a status ``"infeasible"`` (or ``"unbounded"``) is a numerical breakdown, typically a
+    frozen model that grows by many orders of magnitude over the horizon (a loop already
+    running away) so that the condensed Hessian overflows what the solver resolves; it
+    raises :class:`MPCNumericalError`, naming the weights and the size of that Hessian.
     """
 
     def __init__(self, Q, R, arm: TwoLinkArm | Sequence[TwoLinkArm] = TwoLinkArm(), horizon: int = 10,
@@ -276,6 +310,9 @@ class CvxpyMPC:
             On a wrong shape or a non-finite state or reference.
         MPCSolverError
             If the solver does not report ``"optimal"``.
+        MPCNumericalError
+            If it reports a status Eq 6 cannot have (``"infeasible"``, ``"unbounded"``):
+            a numerical overflow, see the class notes.
         """
         import cvxpy as cp
 
@@ -295,6 +332,8 @@ class CvxpyMPC:
             except cp.error.SolverError as exc:
                 raise MPCSolverError(f"CVXPY/Clarabel failed on agent {p}: {exc}") from exc
             self.n_solves += 1
+            if self.problem.status in _IMPOSSIBLE:
+                raise self._numerical_error(p, x[p], r)
             if self.problem.status != cp.OPTIMAL:
                 raise MPCSolverError(f"the MPC problem of agent {p} was not solved to optimality: solver "
                                      f"status {self.problem.status!r} (expected 'optimal')")
@@ -304,4 +343,23 @@ class CvxpyMPC:
     def control(self, x, r, a=None) -> np.ndarray:
         """First moves ``u(k)`` (P, 2) of :meth:`plan`: the closed-loop protocol (``a`` is unused)."""
         return self.plan(x, r)[:, 0, :].copy()
+
+    def _numerical_error(self, p: int, x: np.ndarray, r: np.ndarray) -> MPCNumericalError:
+        """The error for agent ``p`` whose always-feasible problem was declared impossible."""
+        from .condensed import condensed_qp
+
+        arm = self.arms[p] if len(self.arms) > 1 else self.arms[0]
+        with np.errstate(all="ignore"):
+            H, _ = condensed_qp(arm, x, r, self.Q[p], self.R[p], self.Ts, self.discretization)
+            Ad = np.asarray(self._params["Ad"].value)
+            growth = float(np.abs(np.linalg.matrix_power(Ad, self.horizon)).max())
+            h_max = float(np.abs(H).max())
+            cond = float(np.linalg.cond(H)) if np.all(np.isfinite(H)) else np.inf
+        return MPCNumericalError(
+            f"the MPC problem of agent {p} broke down numerically (overflow), it is not infeasible: "
+            f"Clarabel reported status {self.problem.status!r}, but U = 0 satisfies every constraint of Eq 6. "
+            f"At the state x = {np.round(x, 6).tolist()} the frozen model grows by max|Ad^Hp| = {growth:.3g} "
+            f"over Hp = {self.horizon} samples and the condensed Hessian reaches max|H| = {h_max:.3g} "
+            f"(condition number {cond:.3g}) with the weights Q = {self.Q[p].tolist()}, R = {self.R[p].tolist()}; "
+            "a loop already running away, or weights too large")
 

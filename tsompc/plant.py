@@ -25,8 +25,8 @@ from typing import Sequence
 import numba
 import numpy as np
 
-from ._validation import as_batch, positive_int, positive_scalar
-from .arm import TwoLinkArm, accelerations
+from ._validation import as_batch, positive_int, positive_scalar, sample_time
+from .arm import TwoLinkArm, accelerations, check_torques
 
 __all__ = ["Plant", "dopri_zoh", "euler_zoh", "INTEGRATORS"]
 
@@ -161,7 +161,8 @@ class Plant:
     arm : TwoLinkArm or sequence of TwoLinkArm
         One arm for every closed loop, or one arm per closed loop of a population.
     Ts : float, optional
-        Sampling period in s (default 0.01, §4.1).
+        Sampling period in s (default 0.01, §4.1), in :data:`tsompc._validation.TS_RANGE`
+        ``[1e-6, 10]`` s.
     rtol, atol : float, optional
         Local error tolerances of the Dormand-Prince integrator inside a sample
         (defaults 1e-9 and 1e-9).
@@ -182,7 +183,7 @@ class Plant:
         if not arms or not all(isinstance(a, TwoLinkArm) for a in arms):
             raise ValueError("arm must be a TwoLinkArm or a non-empty sequence of TwoLinkArm")
         self.arms = arms
-        self.Ts = positive_scalar("Ts", Ts)
+        self.Ts = sample_time(Ts)
         self.rtol = positive_scalar("rtol", rtol)
         self.atol = positive_scalar("atol", atol)
         self.max_substeps = positive_int("max_substeps", max_substeps)
@@ -205,11 +206,12 @@ class Plant:
     def step(self, x, u) -> np.ndarray:
         """State one sample later, ``x`` (n, 4) or (4,), ``u`` (n, 2) or (2,).
 
-        With one arm per closed loop, ``n`` must equal the number of arms.
+        With one arm per closed loop, ``n`` must equal the number of arms.  Torques must lie
+        in ``[-TORQUE_LIMIT, TORQUE_LIMIT]`` (:data:`tsompc.arm.TORQUE_LIMIT`, 1e9 N m).
         """
         single = np.ndim(x) == 1
         xb = as_batch("x", x, 4)
-        ub = as_batch("u", u, 2)
+        ub = as_batch("u", check_torques("u", u), 2)
         if ub.shape[0] != xb.shape[0]:
             if ub.shape[0] != 1:
                 raise ValueError(f"u must hold one torque row or one per state; got {ub.shape[0]} rows "
