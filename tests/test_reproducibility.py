@@ -211,3 +211,14 @@ def test_command_line_prints_the_record_and_the_features(capsys):
     assert rp.main(["--key"]) == 0
     assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(platform_key(platform_record())))
     assert rp.CLASSES.keys() == {"bit-identical", "well-conditioned", "chaotic"}
+
+
+def test_frames_compare_without_their_code_label():
+    from tsompc.reproducibility import assert_frame_close
+
+    a = pd.DataFrame({"fod": [0.5, 1.0], "tsompc_version": ["0.1.0", "0.1.0"]})
+    assert_frame_close(a.assign(tsompc_version="0.1.1.dev80+gabc"), a)          # a label, not a result
+    with pytest.raises(AssertionError):
+        assert_frame_close(a.assign(fod=[0.5, 1.1]), a)
+    with pytest.raises(AssertionError):
+        assert_frame_close(a.drop(columns="tsompc_version"), a)                  # present in both or neither

@@ -719,3 +719,19 @@ def test_book_log_rows_are_reproduced_from_their_seeds(optimizer, controller, re
     row = _rerun(optimizer, controller, replicate, "log")
     check_rerun_row(row, log, study.read_provenance(BOOK_DATA, "log"))
     assert_close(_replay(stored, controller), stored["fod"], what="the stored design's FoD")
+
+
+@pytest.mark.parametrize("optimizer, controller, budget", [("tso", "ctc", 7), ("hho", "mpc", 10), ("sbo", "ctc", 12)])
+def test_the_budget_cut_is_what_the_optimizer_gives_when_told_the_budget(optimizer, controller, budget):
+    """The study runs the whole schedule (it reports the uncut run too: fod_full, nfev_full), and its
+    row's ``fod`` is exactly what the optimizer returns when given ``max_evals = budget`` itself."""
+    row, _ = study.run_one(optimizer, controller, 0, TINY, budget=budget)
+    lb, ub = TINY.bounds(controller)
+    seed = study.run_seed(TINY.root_seed, optimizer, controller, 0)
+    f = mpc_objective(TINY) if controller == "mpc" else ctc_objective(TINY)
+    res = make_optimizer(optimizer, lb, ub, n_agents=TINY.n_agents, n_iter=TINY.n_iter, seed=seed).optimize(
+        f, max_evals=budget)
+    assert res.n_evals == row["nfev"] == budget
+    assert res.f == row["fod"]
+    if np.isfinite(res.f):
+        np.testing.assert_array_equal(res.x, [row[f"p{k}"] for k in range(1, 5)])

@@ -413,7 +413,7 @@ def demerit(resp: Response, protocol: Protocol, metrics: StepMetrics | None = No
     """
     m = measure(resp, protocol) if metrics is None else metrics
     terms = fod(m, eta=protocol.eta, overshoot_unit=protocol.overshoot_unit, joint_axis=None,
-                diverged=np.asarray(resp.diverged)[:, None])
+                diverged=np.asarray(resp.stopped)[:, None])
     return terms.sum(axis=-1) if protocol.fod_links == "sum" else terms.mean(axis=-1)
 
 
@@ -672,8 +672,7 @@ def _responses(designs, protocol, reference, duration, arm=None) -> dict[int, Re
 
 
 def _select(resp: Response, rows) -> Response:
-    return Response(t=resp.t, x=resp.x[rows], u=resp.u[rows], r=resp.r, diverged=resp.diverged[rows],
-                    diverged_at=resp.diverged_at[rows])
+    return resp.select(rows)
 
 
 def evaluate(designs: pd.DataFrame, protocol: Protocol, responses: dict[int, Response] | None = None) -> pd.DataFrame:

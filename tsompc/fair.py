@@ -127,7 +127,7 @@ def _step(controller: str, X, protocol: Protocol):
 
 
 def _itae(resp, protocol: Protocol) -> np.ndarray:
-    alive = ~np.asarray(resp.diverged)
+    alive = ~np.asarray(resp.stopped)
     itae = np.full(alive.size, np.inf)
     if alive.any():
         itae[alive] = error_indices(resp.t, resp.error[alive], axis=1, joint_axis=2, combine="sum",
@@ -142,7 +142,7 @@ def evaluate(controller: str, X, protocol: Protocol = FAIR_PROTOCOL) -> pd.DataF
     settles), ``u_peak`` (max |u| over both joints, N m), ``u_l2`` (``int |u|^2 dt``, both joints).
     """
     resp = _step(controller, X, protocol)
-    alive = ~np.asarray(resp.diverged)
+    alive = ~np.asarray(resp.stopped)
     u = np.nan_to_num(np.asarray(resp.u, dtype=float), nan=np.inf)
     u_peak = np.abs(u).max(axis=(1, 2))
     u_l2 = (u * u).sum(axis=(1, 2)) * protocol.Ts           # torque held over each sample

@@ -196,14 +196,23 @@ def assert_close(actual, expected, *, rtol: float = RTOL, atol: float = ATOL, wh
                                                       f"(rtol {rtol:g}, atol {atol:g})")
 
 
+#: Columns that label a result with the code that made it (:mod:`tsompc._version`): a recomputation by
+#: later code is the same result with another label, so :func:`assert_frame_close` does not compare them.
+LABEL_COLUMNS = ("tsompc_version",)
+
+
 def assert_frame_close(actual: pd.DataFrame, expected: pd.DataFrame, *, rtol: float = RTOL, atol: float = ATOL,
                        **kwargs) -> None:
     """:func:`pandas.testing.assert_frame_equal` with the contract's tolerances.
 
     Columns, index and non-float values must be equal; floats agree within ``atol + rtol |b|``.
+    The :data:`LABEL_COLUMNS` must be present in both or neither, and are not compared.
     Extra keyword arguments go to pandas (e.g. ``check_dtype=False`` for a frame read from CSV).
     """
-    pd.testing.assert_frame_equal(actual, expected, check_exact=False, rtol=rtol, atol=atol, **kwargs)
+    labels = [c for c in LABEL_COLUMNS if c in actual.columns or c in expected.columns]
+    pd.testing.assert_index_equal(actual.columns, expected.columns)
+    pd.testing.assert_frame_equal(actual.drop(columns=labels), expected.drop(columns=labels), check_exact=False,
+                                  rtol=rtol, atol=atol, **kwargs)
 
 
 def round_off(x: float, scale: float = 1.0, eps: float = 1e-12, digits: int = 3) -> str:

@@ -23,7 +23,9 @@ what it would do later, and a candidate's FoD does not depend on the batch it is
 in, so this is exactly the result of stopping the optimizer there.  HHO and MO, which
 spend about 1.7x and 1.5x TSO's evaluations in 50 iterations, are cut at about iteration
 29 and 33; SBO (31 batches of 30) loses its last 30 evaluations.  The full 50-iteration
-result is recorded too (``fod_full``, ``nfev_full``), so the cost of the cut can be read.
+result is recorded too (``fod_full``, ``nfev_full``), so the cost of the cut can be read; that is
+why a run goes through its whole schedule: its ``fod`` is exactly what the optimizer returns when it
+is given the budget itself (``optimize(f, max_evals=budget)``, tested).
 
 **Seeds.**  Run ``replicate`` of ``(optimizer, controller)`` is seeded with
 ``SeedSequence(root_seed, spawn_key=(i, j, replicate))`` (:func:`run_seed`), ``i`` and
