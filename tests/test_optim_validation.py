@@ -271,3 +271,23 @@ def test_book_validation_rows_are_reproduced_from_their_seeds(key):
     mixed = with_rows(runs, [rerun_row(row, res)], RUN_KEYS)
     checks = check_levels(Runs.from_frame(mixed[mixed.experiment == "origin"]))
     assert set(zip(checks.optimizer[~checks.passed], checks.function[~checks.passed])) == KNOWN_MISSES
+
+
+def test_a_damaged_validation_file_is_reported_with_its_name(tmp_path):
+    import shutil
+
+    from tsompc.optim.validation import VALIDATION_FILES, load_validation
+
+    data = Path(__file__).resolve().parents[1] / "book" / "data"
+    for name in VALIDATION_FILES.values():
+        shutil.copy(data / name, tmp_path / name)
+    load_validation(tmp_path)
+    path = tmp_path / VALIDATION_FILES["runs"]
+    text = path.read_text()
+    path.write_text(text[: text.rindex(",", 0, len(text) - 30)])
+    with pytest.raises(ValueError, match=r"optim_validation\.csv: line \d+ is incomplete"):
+        load_validation(tmp_path)
+    shutil.copy(data / VALIDATION_FILES["runs"], path)
+    (tmp_path / VALIDATION_FILES["provenance"]).write_text("")
+    with pytest.raises(ValueError, match=r"optim_validation_provenance\.json: not a readable JSON file"):
+        load_validation(tmp_path)

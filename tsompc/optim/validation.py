@@ -591,11 +591,15 @@ def load_validation(directory) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     The floats were written with Python's ``repr``; pandas' parser reads them back bit for bit
     (``tests/test_optim_validation.py`` checks it on the committed files).
     """
-    import json
     from pathlib import Path
 
+    from ..runner import read_csv, read_json
+
     directory = Path(directory)
-    runs = pd.read_csv(directory / VALIDATION_FILES["runs"], dtype={"shift_seed": "Int64", "sequential": bool})
-    history = pd.read_csv(directory / VALIDATION_FILES["history"])
-    provenance = json.loads((directory / VALIDATION_FILES["provenance"]).read_text())
+    runs = read_csv(directory / VALIDATION_FILES["runs"], RUN_COLUMNS, what="optimizer validation",
+                    complete=("experiment", "optimizer", "function", "seed", "n_iter", "nit"),
+                    dtype={"shift_seed": "Int64", "sequential": bool})
+    history = read_csv(directory / VALIDATION_FILES["history"], HISTORY_COLUMNS, complete=HISTORY_COLUMNS[:-1],
+                       what="optimizer validation history")
+    provenance = read_json(directory / VALIDATION_FILES["provenance"])
     return runs, history, provenance
