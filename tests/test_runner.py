@@ -266,3 +266,22 @@ def test_provenance_lists_every_installed_distribution():
     assert {"numpy", "pandas", "cvxpy", "joblib", "dask", "distributed", "tsompc"} <= {k.lower() for k in found}
     import numpy as np
     assert found.get("numpy") == np.__version__
+
+
+def test_one_seed_rule_for_every_study():
+    import numpy as np
+
+    from tsompc.fair import fair_seed
+    from tsompc.fronts import front_seed
+    from tsompc.study import run_seed
+
+    def rule(root, key):
+        return int(np.random.SeedSequence(root, spawn_key=key).generate_state(1, np.uint32)[0])
+
+    assert run_seed(2022, "hho", "mpc", 7) == runner.unit_seed(2022, (2, 1, 7)) == rule(2022, (2, 1, 7))
+    assert run_seed(2022, "hho", "mpc", 7, "log") == rule(2022, (2, 1, 7, 2))
+    assert fair_seed(2022, "de", "ctc", "itae", 3) == rule(2022, (6, 0, 3, 3, 1))
+    assert front_seed(2022, "mpc", 4) == rule(2022, (4, 1, 4))
+    for bad in ((-1, (1,)), (1, (1, -2)), (1, (True,)), (1.5, (1,))):
+        with pytest.raises(ValueError, match="root_seed must be|a seed key must be"):
+            runner.unit_seed(*bad)

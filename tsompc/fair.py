@@ -96,8 +96,9 @@ def fair_seed(root_seed: int, optimizer: str, controller: str, objective: str, r
     j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
     k = OBJECTIVES.index(_choice("objective", objective, OBJECTIVES))
     r = positive_int("replicate", replicate, minimum=0)
-    ss = np.random.SeedSequence(root, spawn_key=(i, j, r, _FAIR_KEY, k))
-    return int(ss.generate_state(1, np.uint32)[0])
+    from .runner import unit_seed
+
+    return unit_seed(root, (i, j, r, _FAIR_KEY, k))
 
 
 def _box(controller: str) -> tuple[np.ndarray, np.ndarray]:

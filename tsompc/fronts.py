@@ -59,7 +59,9 @@ def front_seed(root_seed: int, controller: str, seed: int) -> int:
     root = positive_int("root_seed", root_seed, minimum=0)
     j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
     s = positive_int("seed", seed, minimum=0)
-    return int(np.random.SeedSequence(root, spawn_key=(_FRONT_KEY, j, s)).generate_state(1, np.uint32)[0])
+    from .runner import unit_seed
+
+    return unit_seed(root, (_FRONT_KEY, j, s))
 
 
 def settles_at(controller: str, X, c, protocol=FAIR_PROTOCOL) -> np.ndarray:

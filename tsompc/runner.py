@@ -53,8 +53,25 @@ import pandas as pd
 
 from .names import BACKENDS
 
-__all__ = ["BACKENDS", "resolve_jobs", "check_engine", "engine", "execute", "Store", "run_units",
+__all__ = ["BACKENDS", "unit_seed", "resolve_jobs", "check_engine", "engine", "execute", "Store", "run_units",
            "prepare_out", "atomic_write", "read_json", "read_csv", "installed_distributions"]
+
+
+# ------------------------------------------------------------------------------------------
+# The seed rule
+def unit_seed(root_seed: int, key) -> int:
+    """The one seed rule of every study: ``SeedSequence(root_seed, spawn_key=key).generate_state(1,
+    uint32)[0]``, ``key`` a tuple of integers >= 0 that names the unit (positions in the name lists
+    of :mod:`tsompc.names`, the replicate, and a tag per study: none for the factorial study and
+    the tuning trials, ``(.., 1)`` and ``(.., 2)`` for its mirrored and log boxes, ``(.., 3, k)``
+    for the fair study, ``(4, ..)`` for the fronts), so a unit's seed depends on its key alone."""
+    if isinstance(root_seed, (bool, np.bool_)) or not isinstance(root_seed, (int, np.integer)) or root_seed < 0:
+        raise ValueError(f"root_seed must be an integer >= 0; got {root_seed!r}")
+    key = tuple(key)
+    if not all(isinstance(k, (int, np.integer)) and not isinstance(k, (bool, np.bool_)) and k >= 0 for k in key):
+        raise ValueError(f"a seed key must be a tuple of integers >= 0; got {key!r}")
+    return int(np.random.SeedSequence(int(root_seed), spawn_key=tuple(int(k) for k in key))
+               .generate_state(1, np.uint32)[0])
 
 
 # ------------------------------------------------------------------------------------------

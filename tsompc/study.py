@@ -142,7 +142,9 @@ def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int, or
     r = positive_int("replicate", replicate, minimum=0)
     o = _choice("orientation", orientation, ORIENTATIONS)
     key = (i, j, r) if o == "plain" else (i, j, r, _ORIENTATION_KEY[o])
-    return int(np.random.SeedSequence(root, spawn_key=key).generate_state(1, np.uint32)[0])
+    from .runner import unit_seed
+
+    return unit_seed(root, key)
 
 
 def _box(lb, ub, n=None) -> tuple[np.ndarray, np.ndarray]:
