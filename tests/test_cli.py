@@ -14,8 +14,9 @@ import pandas as pd
 import pytest
 
 from tsompc.cli import git_commit, main
-from tsompc.experiments import (CONTROLLERS, CTC_PARAMETERS, MPC_PARAMETERS, Protocol, config_id, ctc_objective,
-                                mpc_objective, tune)
+from tsompc.paper import TABLE1_CONTROLLERS
+from tsompc.protocol import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, config_id, ctc_objective, mpc_objective
+from tsompc.tuning import tune
 from tsompc.reproducibility import assert_close, check_rerun, platform_record, recorded_platform
 
 SMALL = ["--trials", "2", "--n-agents", "4", "--n-iter", "2", "--seed", "11"]
@@ -44,7 +45,7 @@ def test_same_seeds_give_identical_csvs_whatever_the_workers(runs):
 def test_the_files_and_their_columns(runs):
     a, _, _ = runs
     t1 = pd.read_csv(a / "table1.csv")
-    assert list(t1["controller"]) == list(CONTROLLERS)
+    assert list(t1["controller"]) == list(TABLE1_CONTROLLERS)
     required = {"controller", "fod_mean", "fod_std", *MPC_PARAMETERS, *CTC_PARAMETERS, "ts_link1", "ts_link2",
                 "os_link1", "os_link2", "tsompc_version", "config_id", "root_seed"}
     assert required <= set(t1.columns)
@@ -58,7 +59,7 @@ def test_the_files_and_their_columns(runs):
                  "readings", "robustness_summary", "robustness_scan", "tracking_summary", "table1_trials"):
         assert (a / f"{name}.csv").stat().st_size > 0
     conv = pd.read_csv(a / "fig2_convergence.csv")
-    assert len(conv) == len(CONTROLLERS) * 2 * 2 and {"seed", "iteration", "best_fod"} <= set(conv.columns)
+    assert len(conv) == len(TABLE1_CONTROLLERS) * 2 * 2 and {"seed", "iteration", "best_fod"} <= set(conv.columns)
 
 
 def test_provenance_records_version_configuration_and_seeds(runs):
@@ -150,7 +151,7 @@ def test_book_data_trials_are_reproduced_from_their_seeds(controller):
     conv = pd.read_csv(BOOK_DATA / "fig2_convergence.csv")
     g = trials[trials["controller"] == controller]
     row = g.loc[g["fod"].idxmin()]
-    kind, optimizer = CONTROLLERS[controller]
+    kind, optimizer = TABLE1_CONTROLLERS[controller]
     assert int(row["seed"]) == record["trial_seeds"][controller][int(row["trial"])]
     res = tune(kind, optimizer, protocol, int(row["seed"]))
     names = list(MPC_PARAMETERS if kind == "mpc" else CTC_PARAMETERS)

@@ -11,12 +11,15 @@ import pytest
 from tsompc import Plant, TwoLinkArm, simulate, step
 from tsompc.closed_loop import Response
 from tsompc.condensed import CondensedMPC
-from tsompc.experiments import (CONTROLLERS, CTC_PARAMETERS, MPC_PARAMETERS, PAPER_TABLE1, PARAMETERS, Protocol,
-                                closed_loop, compare_with_paper, config_id, convergence, ctc_objective, demerit,
-                                evaluate, fourier_tracking, measure, mpc_objective, paper_designs, replay,
-                                reproduce, response_frame, robustness, robustness_cases, robustness_scan,
-                                robustness_summary, run_trials, step_responses, table1, table2, tracking_summary,
-                                trial_seed, trials_frame, tune)
+from tsompc.paper import PAPER_TABLE1, TABLE1_CONTROLLERS
+from tsompc.protocol import (CTC_PARAMETERS, MPC_PARAMETERS, PARAMETER_COLUMNS, Protocol, closed_loop,
+                             config_id, ctc_objective, demerit, measure, mpc_objective, paper_designs,
+                             trial_seed)
+from tsompc.reproduce import reproduce
+from tsompc.robustness import robustness, robustness_cases, robustness_scan, robustness_summary
+from tsompc.tracking import evaluate, fourier_tracking, response_frame, step_responses, tracking_summary
+from tsompc.tuning import (compare_with_paper, convergence, replay, run_trials, table1, table2, trials_frame,
+                           tune)
 from tsompc.metrics import fod, step_metrics
 
 FAST = Protocol(duration=1.0, trajectory_duration=0.5, transient=0.3, n_agents=4, n_iter=2, trials=2)
@@ -123,7 +126,7 @@ def test_factories_map_the_parameters():
 # --------------------------------------------------------------------------------------
 
 def test_trial_seeds_are_deterministic_and_distinct():
-    seeds = {(c, j): trial_seed(2022, c, j) for c in CONTROLLERS for j in range(6)}
+    seeds = {(c, j): trial_seed(2022, c, j) for c in TABLE1_CONTROLLERS for j in range(6)}
     assert len(set(seeds.values())) == len(seeds)
     assert trial_seed(2022, "TSO-MPC", 3) == seeds[("TSO-MPC", 3)]
     assert trial_seed(1, "TSO-MPC", 3) != seeds[("TSO-MPC", 3)]
@@ -261,7 +264,7 @@ def test_table1_aggregates_the_trials(small_trials):
             assert row["fod_std"] == pytest.approx(np.std(vals, ddof=1))
         assert row["n_failed"] == int((~np.isfinite(vals)).sum())
     # the best parameters, simulated again, give the FoD the optimizer saw, bit for bit
-    ev = evaluate(t1[["controller", *PARAMETERS]], FAST)
+    ev = evaluate(t1[["controller", *PARAMETER_COLUMNS]], FAST)
     np.testing.assert_array_equal(ev["fod"], t1["fod_best"])
     assert {"ts_link1", "ts_link2", "os_link1", "os_link2", "config_id", "root_seed", "tsompc_version"} <= set(t1)
     assert t1.loc[0, list(MPC_PARAMETERS)].isna().all() and t1.loc[1, list(CTC_PARAMETERS)].isna().all()
@@ -277,7 +280,7 @@ def test_convergence_is_tidy(small_trials):
 
 def test_paper_designs_and_replay():
     d = paper_designs()
-    assert list(d["controller"]) == [*CONTROLLERS, "TSO-MPC"]
+    assert list(d["controller"]) == [*TABLE1_CONTROLLERS, "TSO-MPC"]
     gwo = d.iloc[0]
     assert (gwo["kp1"], gwo["kd1"]) == (49.5653, 11.2297)       # swapped: Table 1's "kd1" is kp1
     r = replay(Protocol(duration=2.0))
@@ -315,7 +318,7 @@ def test_table2_and_comparison():
 
 
 def test_designs_must_name_their_controller_kind():
-    bad = pd.DataFrame({"controller": ["TSO-PID"], **{p: [1.0] for p in PARAMETERS}})
+    bad = pd.DataFrame({"controller": ["TSO-PID"], **{p: [1.0] for p in PARAMETER_COLUMNS}})
     with pytest.raises(ValueError, match="controller names end in"):
         step_responses(bad, FAST)
     with pytest.raises(ValueError, match="designs must have a 'controller' column"):
@@ -387,9 +390,9 @@ def test_reproduce_returns_every_table():
                 "fig4_reference", "fig5_tracking", "tracking_summary", "fig6_7_robustness", "robustness_summary",
                 "robustness_scan"}
     assert set(tables) == expected
-    assert list(tables["table1"]["controller"]) == list(CONTROLLERS)
+    assert list(tables["table1"]["controller"]) == list(TABLE1_CONTROLLERS)
     assert set(tables["table1_replay"]["simulator"]) == {"paper", "accurate"}
-    assert set(tables["fig3_step"]["controller"]) == set(CONTROLLERS)
+    assert set(tables["fig3_step"]["controller"]) == set(TABLE1_CONTROLLERS)
 
 
 # --------------------------------------------------------------------------------------
@@ -404,12 +407,14 @@ def test_book_tables_recompute_within_the_contract():
     """Table 2, the tracking summary and the robustness summary and scan, recomputed from the designs
     of table1.csv, agree with the committed CSVs within the reproducibility contract (rtol 1e-9, atol
     1e-12) on any platform: they are simulations and metrics of stored designs, not optimizer runs."""
-    from tsompc.experiments import (PARAMETERS, fourier_tracking, robustness, robustness_scan, robustness_summary,
-                                    table2, tracking_summary)
+    from tsompc.protocol import PARAMETER_COLUMNS
+    from tsompc.robustness import robustness, robustness_scan, robustness_summary
+    from tsompc.tracking import fourier_tracking, tracking_summary
+    from tsompc.tuning import table2
     from tsompc.reproducibility import assert_frame_close
 
     protocol = Protocol()
-    designs = pd.read_csv(_DATA / "table1.csv")[["controller", *PARAMETERS]]
+    designs = pd.read_csv(_DATA / "table1.csv")[["controller", *PARAMETER_COLUMNS]]
     assert_frame_close(table2(designs, protocol), pd.read_csv(_DATA / "table2.csv"))
     ours = tracking_summary(fourier_tracking(designs, protocol), after=protocol.transient)
     assert_frame_close(ours, pd.read_csv(_DATA / "tracking_summary.csv")[ours.columns])

@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tsompc.experiments import PAPER_TABLE1, Protocol, ctc_objective, mpc_objective
-from tsompc.explore import (PARAMETERS, Exploration, ctc_explorer, default_params, draw_step, explore,
+from tsompc.paper import PAPER_TABLE1
+from tsompc.protocol import KIND_PARAMETERS, Protocol, ctc_objective, mpc_objective
+from tsompc.explore import (Exploration, ctc_explorer, default_params, draw_step, explore,
                             mpc_explorer, step_figure)
 
 BOOK = Path(__file__).resolve().parents[1] / "book"
@@ -59,7 +60,7 @@ def test_explore_validates(kind, params, match):
 
 
 def test_explore_validates_protocol():
-    with pytest.raises(ValueError, match="protocol must be a tsompc.experiments.Protocol"):
+    with pytest.raises(ValueError, match="protocol must be a tsompc.protocol.Protocol"):
         explore("mpc", protocol={"Ts": 0.01})
 
 
@@ -84,7 +85,7 @@ def test_step_figure_returns_figure_and_measured_result():
 
 def test_mpc_explorer_slider_moves_resimulate():
     box = mpc_explorer()
-    assert set(box.sliders) == set(PARAMETERS["mpc"])
+    assert set(box.sliders) == set(KIND_PARAMETERS["mpc"])
     assert box.zero_r.value and box.sliders["R1"].disabled       # Table 1's optimum has R = 0
     png, fod = box.children[2].value, box.result.fod
     assert png[:4] == b"\x89PNG"

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from tsompc import ComputedTorque, TwoLinkArm, fair, fronts
-from tsompc.experiments import Protocol, closed_loop, config_id, paper_designs
+from tsompc.protocol import Protocol, closed_loop, config_id, paper_designs
 from tsompc.reproducibility import assert_close, check_rerun, recorded_platform, same_platform
 from tsompc.trajectories import step
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tsompc import Plant, TwoLinkArm, lpv_matrices, discretize, simulate, step
-from tsompc.mpc import CLARABEL_OPTIONS, READINGS, CvxpyMPC, MPCSolverError, paper_weights
+from tsompc.mpc import CLARABEL_OPTIONS, WEIGHT_READINGS, CvxpyMPC, MPCSolverError, paper_weights
 
 SETPOINT = np.tile([1.0, 1.0, 0.0, 0.0], (11, 1))
 RNG = np.random.default_rng(3)
@@ -25,7 +25,7 @@ def test_paper_weights_readings():
     Q, R = paper_weights([1.0, 2.0], 3.0, [0.0, 1.0], 0.5, reading="swapped")
     np.testing.assert_array_equal(Q, [[3, 3, 1, 1], [3, 3, 2, 2]])
     np.testing.assert_array_equal(R, [[0, 0.5], [1, 0.5]])
-    assert READINGS == ("as-printed", "swapped")
+    assert WEIGHT_READINGS == ("as-printed", "swapped")
 
 
 def test_paper_weights_bad_input():

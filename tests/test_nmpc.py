@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tsompc import CondensedMPC, MPCSolverError, Plant, TwoLinkArm, simulate, step
-from tsompc.experiments import Protocol
+from tsompc.protocol import Protocol
 from tsompc.nmpc import (SOLVERS, NonlinearMPC, TimedController, casadi_dynamics, compare, nmpc_for,
                          one_sample_errors)
 

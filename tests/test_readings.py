@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tsompc.experiments import Protocol
-from tsompc.readings import (itse_readings, OS_TOLERANCE, READING_SPACE, READINGS, best_reading, evaluate_readings,
+from tsompc.protocol import Protocol
+from tsompc.readings import (itse_readings, OS_TOLERANCE, READING_SPACE, READING_NAMES, best_reading, evaluate_readings,
                              one_at_a_time, reading_values, score_readings)
 
 N_COMBINATIONS = int(np.prod([len(v) for v in READING_SPACE.values()]))
@@ -51,7 +51,7 @@ def test_matches_follow_the_tolerances(values):
 def test_the_protocol_default_is_the_best_reading(summary):
     best = best_reading(summary)
     p = Protocol()
-    assert best == {k: getattr(p, k) for k in READINGS}
+    assert best == {k: getattr(p, k) for k in READING_NAMES}
     top = summary.iloc[0]
     assert top["n_match"] == 28 and top["n_ts"] == 11 and top["n_os"] == 12 and top["n_fod"] == 5
     assert summary.iloc[1]["n_match"] < 28                              # a unique winner

@@ -5,7 +5,7 @@ import pytest
 
 from tsompc import TwoLinkArm, simulate, step
 from tsompc.disturbances import DifferencedNoise, MeasurementNoise
-from tsompc.experiments import Protocol, paper_designs, robustness_scan
+from tsompc.protocol import Protocol, paper_designs
 from tsompc.robustness import (
     DEFAULT_ERRORS,
     closed_loop,
@@ -15,6 +15,7 @@ from tsompc.robustness import (
     inertia_scale,
     noise_study,
     robustness_cells,
+    robustness_scan,
     surface_matrix,
     surfaces,
 )

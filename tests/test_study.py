@@ -10,22 +10,20 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy import stats
 
 from tsompc import study
 from tsompc.reproducibility import assert_close, platform_record, recorded_platform, same_platform, with_rows
-from tsompc.experiments import Protocol, config_id, ctc_objective, mpc_objective, tune
+from tsompc.protocol import Protocol, config_id, ctc_objective, mpc_objective
+from tsompc.tuning import tune
 from tsompc.optim import make_optimizer
+from tsompc.stats import inf_quantile
 from tsompc.study import (
     STUDY_CONTROLLERS,
     STUDY_OPTIMIZERS,
-    a12,
     capped_best,
     check_rerun_row,
     controller_effect,
     curve_bands,
-    holm,
-    inf_quantile,
     load_runs,
     orientation_effect,
     oriented_objective,
@@ -145,7 +143,7 @@ def test_the_cut_equals_an_optimizer_stopped_at_the_budget(optimizer, budget):
     ({"budget": 0}, "budget must be an integer >= 1"),
     ({"budget": 13}, r"budget must be an integer in \[1, n_agents \* n_iter = 12\]; got 13"),
     ({"curve_step": 0}, "curve_step must be an integer >= 1"),
-    ({"protocol": {"n_agents": 4}}, "protocol must be a tsompc.experiments.Protocol"),
+    ({"protocol": {"n_agents": 4}}, "protocol must be a tsompc.protocol.Protocol"),
 ])
 def test_run_one_rejects_bad_arguments(kwargs, match):
     args = {"optimizer": "tso", "controller": "ctc", "replicate": 0, "protocol": TINY, **kwargs}
@@ -432,68 +430,6 @@ def test_load_runs_rejects_other_files(tmp_path):
     pd.DataFrame({"optimizer": ["tso"], "fod": [1.0]}).to_csv(tmp_path / "x.csv", index=False)
     with pytest.raises(ValueError, match="is not a study file"):
         load_runs(tmp_path / "x.csv")
-
-
-# --------------------------------------------------------------------------------------
-# statistics
-# --------------------------------------------------------------------------------------
-
-def test_holm_hand_example():
-    # sorted: 0.005*4 = 0.02, 0.01*3 = 0.03, 0.03*2 = 0.06, 0.04*1 = 0.04 -> raised to 0.06
-    np.testing.assert_allclose(holm([0.01, 0.04, 0.03, 0.005]), [0.03, 0.06, 0.06, 0.02])
-    np.testing.assert_allclose(holm([0.5, 0.6]), [1.0, 1.0])                  # capped at 1
-    np.testing.assert_allclose(holm([0.02]), [0.02])
-    assert holm([]).size == 0
-
-
-@given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=20))
-@settings(max_examples=60, deadline=None)
-def test_holm_is_monotone_between_raw_and_bonferroni(p):
-    p = np.array(p)
-    adj = holm(p)
-    assert np.all(adj >= p - 1e-15) and np.all(adj <= np.minimum(1.0, p.size * p) + 1e-15)
-    order = np.argsort(p, kind="stable")
-    assert np.all(np.diff(adj[order]) >= 0)
-
-
-@pytest.mark.parametrize("bad", [[0.1, 1.2], [np.nan], [[0.1, 0.2]], [-0.1]])
-def test_holm_rejects_non_probabilities(bad):
-    with pytest.raises(ValueError, match=r"pvalues must be a 1-D array of numbers in \[0, 1\]"):
-        holm(bad)
-
-
-def test_a12_hand_examples_and_inf():
-    assert a12([1.0, 2.0], [2.0, 3.0]) == 0.875            # 3 wins and one tie of 4 pairs
-    assert a12([np.inf], [np.inf]) == 0.5
-    assert a12([1.0], [np.inf]) == 1.0 and a12([np.inf, np.inf], [7.0]) == 0.0
-    with pytest.raises(ValueError, match="samples must be non-empty 1-D arrays"):
-        a12([], [1.0])
-
-
-@given(st.lists(st.sampled_from([0.1, 0.2, 0.3, 1.0, np.inf]), min_size=1, max_size=12),
-       st.lists(st.sampled_from([0.1, 0.2, 0.5, 1.0, np.inf]), min_size=1, max_size=12))
-@settings(max_examples=60, deadline=None)
-def test_a12_is_one_minus_the_normalised_mann_whitney_u(x, y):
-    big = 1e9
-    u = stats.mannwhitneyu(np.where(np.isinf(x), big, x), np.where(np.isinf(y), big, y)).statistic
-    assert a12(x, y) == pytest.approx(1.0 - u / (len(x) * len(y)), abs=1e-12)
-    assert a12(x, y) + a12(y, x) == pytest.approx(1.0, abs=1e-12)
-
-
-def test_inf_quantile():
-    v = [3.0, np.inf, 1.0, 2.0]
-    assert inf_quantile(v, 0.5) == 2.5 and inf_quantile(v, 0.75) == np.inf and inf_quantile(v, 0.0) == 1.0
-    assert inf_quantile([np.inf, np.nan], 0.5) == np.inf
-    with pytest.raises(ValueError, match=r"q must be a number in \[0, 1\]"):
-        inf_quantile(v, 1.5)
-    with pytest.raises(ValueError, match="values must not be empty"):
-        inf_quantile([], 0.5)
-
-
-@given(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=30), st.floats(0.0, 1.0))
-@settings(max_examples=60, deadline=None)
-def test_inf_quantile_is_numpys_on_finite_data(v, q):
-    assert inf_quantile(v, q) == pytest.approx(float(np.quantile(v, q)), rel=1e-12, abs=1e-9)
 
 
 def _synthetic(values: dict) -> pd.DataFrame:

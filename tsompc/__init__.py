@@ -10,17 +10,20 @@ Modules, in the paper's order: :mod:`~tsompc.arm` (Eq 1, 11), :mod:`~tsompc.lpv`
 :mod:`~tsompc.mpc` (the LPV-MPC of Eq 4-6 in CVXPY), :mod:`~tsompc.condensed` (the
 same problem condensed and compiled), :mod:`~tsompc.metrics` (Eq 9, 10),
 :mod:`~tsompc.ctc` (computed-torque control), :mod:`~tsompc.optim` (TSO and the other
-optimizers of §3.1), :mod:`~tsompc.experiments` (the protocol and experiments of §4),
-:mod:`~tsompc.readings` (which reading of the paper reproduces its tables).
+optimizers of §3.1).  The experiments of §4: :mod:`~tsompc.paper` (the paper's printed
+numbers), :mod:`~tsompc.protocol` (the protocol, designs -> controllers, measures and
+objectives), :mod:`~tsompc.tuning` (§4.1, Tables 1-2), :mod:`~tsompc.tracking` (§4.2-4.3),
+:mod:`~tsompc.robustness` (§4.4 and beyond), :mod:`~tsompc.readings` (which reading of the
+paper reproduces its tables) and :mod:`~tsompc.reproduce` (all of §4 in one call).
 
-Beyond the paper: :mod:`~tsompc.study` (the factorial study of optimizers and controllers),
-:mod:`~tsompc.fair` and :mod:`~tsompc.fronts` (the comparison at equal torque limits and its
-Pareto fronts),
-:mod:`~tsompc.robustness` and :mod:`~tsompc.disturbances` (error surfaces, measurement noise,
-load torques), :mod:`~tsompc.nmpc` (nonlinear MPC with CasADi), :mod:`~tsompc.explore` (the
-interactive step responses), :mod:`~tsompc.plotting`; :mod:`~tsompc.reproducibility` states what
-recomputes how closely on which platform; :mod:`~tsompc.cli` is ``python -m tsompc``
-and :mod:`~tsompc.notebooks` re-executes the book.
+Beyond the paper: :mod:`~tsompc.study` (the factorial study of optimizers and controllers) with
+:mod:`~tsompc.stats` (its rank statistics), :mod:`~tsompc.fair` and :mod:`~tsompc.fronts` (the
+comparison at equal torque limits and its Pareto fronts), :mod:`~tsompc.disturbances`
+(measurement noise, load torques), :mod:`~tsompc.nmpc` (nonlinear MPC with CasADi),
+:mod:`~tsompc.explore` (the interactive step responses), :mod:`~tsompc.plotting`;
+:mod:`~tsompc.reproducibility` states what recomputes how closely on which platform;
+:mod:`~tsompc.cli` is ``python -m tsompc``.  The book's own tooling (re-executing the
+notebooks) is apart, in :mod:`tsompc._book`.
 """
 
 from .arm import TwoLinkArm

@@ -88,7 +88,8 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
     import scipy
 
     from . import __version__
-    from .experiments import CONTROLLERS, config_id, trial_seed
+    from .paper import TABLE1_CONTROLLERS as CONTROLLERS
+    from .protocol import config_id, trial_seed
     from .reproducibility import platform_record
 
     return {
@@ -220,7 +221,8 @@ def main(argv=None) -> int:
         return _fronts(args, argv)
     if args.command == "validate":
         return _validate(args, argv)
-    from .experiments import Protocol, reproduce
+    from .protocol import Protocol
+    from .reproduce import reproduce
 
     changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
                                  ("root_seed", args.seed)) if v is not None}
@@ -284,7 +286,7 @@ def _fair(args, argv) -> int:
 def _study(args, argv) -> int:
     if args.space == "fair":
         return _fair(args, argv)
-    from .experiments import Protocol
+    from .protocol import Protocol
     from .study import (STUDY_CONTROLLERS, STUDY_OPTIMIZERS, load_runs, provenance_record, read_provenance,
                         run_study, study_files)
 

@@ -27,36 +27,16 @@ from scipy.linalg import expm
 
 from ._validation import positive_int, positive_scalar
 from .arm import TwoLinkArm, dynamics_terms
+from .paper import PAPER_TABLE1_CTC
 
-__all__ = ["ComputedTorque", "table1_gains", "error_law", "PAPER_TABLE1_CTC", "READINGS", "ERROR_LAWS"]
+__all__ = ["ComputedTorque", "table1_gains", "error_law", "PAPER_TABLE1_CTC", "GAIN_READINGS", "ERROR_LAWS"]
 
 #: Sampled forms of the error law accepted by :func:`error_law`.
 ERROR_LAWS = ("continuous", "zoh", "euler")
 
 #: Readings of Table 1's gain names accepted by :func:`table1_gains`.
-READINGS = ("as-printed", "swapped")
+GAIN_READINGS = ("as-printed", "swapped")
 
-#: The CTC columns of the paper's Table 1, typed from the paper: the gains under the
-#: names Table 1 prints (``kp1, kd1, kp2, kd2``), the FoD (mean and standard
-#: deviation of six trials), the settling times (s) and maximum overshoots (%) of
-#: links 1 and 2.  (TSO-CTC prints the same kd for both links.)
-PAPER_TABLE1_CTC = {
-    "GWO-CTC": {"kp1": 11.2297, "kd1": 49.5653, "kp2": 11.0395, "kd2": 48.3801,
-                "fod": 0.10401, "fod_std": 0.00675, "settling_time": (0.5, 0.5),
-                "overshoot": (1.89468, 1.99610)},
-    "HHO-CTC": {"kp1": 8.1915, "kd1": 26.5169, "kp2": 11.9300, "kd2": 49.8765,
-                "fod": 0.12794, "fod_std": 0.00379, "settling_time": (0.69, 0.55),
-                "overshoot": (1.85569, 0.86986)},
-    "MO-CTC": {"kp1": 9.5640, "kd1": 35.9166, "kp2": 10.0813, "kd2": 40.3256,
-               "fod": 0.11343, "fod_std": 0.00711, "settling_time": (0.59, 0.55),
-               "overshoot": (1.83179, 1.95880)},
-    "SBO-CTC": {"kp1": 8.88092, "kd1": 30.9013, "kp2": 9.80207, "kd2": 37.4771,
-                "fod": 0.1222, "fod_std": 0.00703, "settling_time": (0.64, 0.59),
-                "overshoot": (1.78839, 1.77093)},
-    "TSO-CTC": {"kp1": 11.1218, "kd1": 48.9795, "kp2": 11.164, "kd2": 48.9795,
-                "fod": 0.10386, "fod_std": 0.00383, "settling_time": (0.5, 0.5),
-                "overshoot": (1.97104, 1.89138)},
-}
 
 
 @numba.njit(cache=True)
@@ -242,7 +222,7 @@ def table1_gains(printed: str | Mapping[str, float], *, reading: str) -> tuple[n
         return a, b
     if reading == "swapped":
         return b, a
-    raise ValueError(f"reading must be one of {READINGS}; got {reading!r}")
+    raise ValueError(f"reading must be one of {GAIN_READINGS}; got {reading!r}")
 
 
 def error_law(kp, kd, Ts: float, n: int, *, method: str = "continuous", e0=1.0, ed0=0.0) -> np.ndarray:

@@ -6,7 +6,7 @@
     ctc_explorer()                                            # ipywidgets: sliders kp1, kd1, kp2, kd2
 
 Every response is the unit step of §4.1 on both joints, simulated and measured under a
-:class:`tsompc.experiments.Protocol` (default ``Protocol()``: the paper's simulator, the
+:class:`tsompc.protocol.Protocol` (default ``Protocol()``: the paper's simulator, the
 readings that reproduce Table 1, a 5 s response), so the FoD shown next to a slider is
 the number the optimizers of §4.1 minimise (Eq 9).  Pass ``Protocol().accurate_plant()``
 for the accurate plant.  The MPC runs on the compiled engine
@@ -29,18 +29,12 @@ import pandas as pd
 
 from .closed_loop import Response
 from .ctc import table1_gains
-from .experiments import PAPER_TABLE1, Protocol, closed_loop, demerit, measure
+from .paper import PAPER_TABLE1
+from .protocol import KIND_PARAMETERS, KINDS, Protocol, closed_loop, demerit, measure
 from .trajectories import step
 
-__all__ = ["KINDS", "PARAMETERS", "Exploration", "default_params", "explore", "draw_step", "step_figure",
+__all__ = ["Exploration", "default_params", "explore", "draw_step", "step_figure",
            "mpc_explorer", "ctc_explorer"]
-
-#: The controllers that can be explored.
-KINDS = ("mpc", "ctc")
-
-#: Parameter names of each controller, in the order of ``params`` (the order of
-#: :meth:`tsompc.experiments.Protocol.mpc` and :meth:`~tsompc.experiments.Protocol.ctc`).
-PARAMETERS = {"mpc": ("Q1", "Q2", "R1", "R2"), "ctc": ("kp1", "kd1", "kp2", "kd2")}
 
 _METRIC_COLUMNS = ("rise time (s)", "settling time (s)", "overshoot (%)", "steady-state error (rad)")
 
@@ -54,7 +48,7 @@ class Exploration:
     kind : str
         ``"mpc"`` or ``"ctc"``.
     params : tuple of float
-        The four parameters, named by ``PARAMETERS[kind]``.
+        The four parameters, named by ``KIND_PARAMETERS[kind]``.
     response : Response
         The closed loop (one loop, ``protocol.duration`` seconds).
     metrics : pandas.DataFrame
@@ -88,12 +82,12 @@ def _check_protocol(protocol) -> Protocol:
     if protocol is None:
         return Protocol()
     if not isinstance(protocol, Protocol):
-        raise ValueError(f"protocol must be a tsompc.experiments.Protocol or None; got {type(protocol).__name__}")
+        raise ValueError(f"protocol must be a tsompc.protocol.Protocol or None; got {type(protocol).__name__}")
     return protocol
 
 
 def default_params(kind: str, protocol: Protocol | None = None) -> tuple:
-    """The paper's TSO-tuned design of ``kind`` (Table 1), in the order of ``PARAMETERS[kind]``.
+    """The paper's TSO-tuned design of ``kind`` (Table 1), in the order of ``KIND_PARAMETERS[kind]``.
 
     For ``"mpc"`` the TSO-MPC weights ``(Q1, Q2, R1, R2)`` as printed; for ``"ctc"`` the
     TSO-CTC gains ``(kp1, kd1, kp2, kd2)`` mapped from Table 1's printed names by
@@ -117,13 +111,13 @@ def default_params(kind: str, protocol: Protocol | None = None) -> tuple:
     kind = _check_kind(kind)
     protocol = _check_protocol(protocol)
     if kind == "mpc":
-        return tuple(float(PAPER_TABLE1["TSO-MPC"][p]) for p in PARAMETERS["mpc"])
+        return tuple(float(PAPER_TABLE1["TSO-MPC"][p]) for p in KIND_PARAMETERS["mpc"])
     kp, kd = table1_gains("TSO-CTC", reading=protocol.gain_reading)
     return (float(kp[0]), float(kd[0]), float(kp[1]), float(kd[1]))
 
 
 def _check_params(kind: str, params, protocol: Protocol) -> tuple:
-    names = PARAMETERS[kind]
+    names = KIND_PARAMETERS[kind]
     try:
         p = np.asarray(params, dtype=float)
     except (TypeError, ValueError):
@@ -142,9 +136,9 @@ def explore(kind: str, params=None, protocol: Protocol | None = None) -> Explora
     """Simulate and measure the unit-step response of one design.
 
     The loop, the plant, the reading of the parameters and the metric conventions are
-    those of ``protocol`` (:meth:`~tsompc.experiments.Protocol.mpc`,
-    :meth:`~tsompc.experiments.Protocol.ctc`, :func:`tsompc.experiments.measure` and
-    :func:`tsompc.experiments.demerit`, the FoD of Eq 9).
+    those of ``protocol`` (:meth:`~tsompc.protocol.Protocol.mpc`,
+    :meth:`~tsompc.protocol.Protocol.ctc`, :func:`tsompc.protocol.measure` and
+    :func:`tsompc.protocol.demerit`, the FoD of Eq 9).
 
     Parameters
     ----------
@@ -174,7 +168,7 @@ def explore(kind: str, params=None, protocol: Protocol | None = None) -> Explora
     kind = _check_kind(kind)
     protocol = _check_protocol(protocol)
     params = default_params(kind, protocol) if params is None else _check_params(kind, params, protocol)
-    controller = protocol.mpc(params) if kind == "mpc" else protocol.ctc(params)
+    controller = protocol.controller(kind, params)
     resp = closed_loop(controller, protocol.plant(), step(), protocol.duration)
     m = measure(resp, protocol)
     metrics = pd.DataFrame(
@@ -185,7 +179,7 @@ def explore(kind: str, params=None, protocol: Protocol | None = None) -> Explora
 
 
 def _title(result: Exploration) -> str:
-    names = PARAMETERS[result.kind]
+    names = KIND_PARAMETERS[result.kind]
     values = ", ".join(f"{n} = {v:.4g}" for n, v in zip(names, result.params))
     fod_text = "inf" if not math.isfinite(result.fod) else f"{result.fod:.4f}"
     label = "LPV-MPC" if result.kind == "mpc" else "CTC"
@@ -356,7 +350,7 @@ def _explorer(kind: str, params, protocol: Protocol | None, window: float, dpi: 
     if not (isinstance(dpi, int) and 20 <= dpi <= 300):
         raise ValueError(f"dpi must be an integer in [20, 300]; got {dpi!r}")
     lb, ub = protocol.bounds(kind)
-    names = PARAMETERS[kind]
+    names = KIND_PARAMETERS[kind]
     sliders, zero = [], None
     if kind == "mpc":
         # Q: the search box [lb, ub]; R: the box is [0, 50], a log scale cannot reach 0, so
@@ -451,7 +445,7 @@ def mpc_explorer(params=None, protocol: Protocol | None = None, window: float = 
 def ctc_explorer(params=None, protocol: Protocol | None = None, window: float = 1.0, dpi: int = 80):
     """Sliders for the computed-torque gains ``kp1, kd1, kp2, kd2`` that re-simulate and redraw the unit step.
 
-    As :func:`mpc_explorer`, for the CTC (:meth:`tsompc.experiments.Protocol.ctc`): the
+    As :func:`mpc_explorer`, for the CTC (:meth:`tsompc.protocol.Protocol.ctc`): the
     sliders are log-scaled over ``protocol.bounds("ctc")`` and the default is Table 1's
     TSO-CTC under ``protocol.gain_reading``.
 

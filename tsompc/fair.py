@@ -23,7 +23,7 @@ Every tuned design records where it ended in its box, in the coordinates the opt
 bound that is a choice of the box rather than a physical limit (:data:`PHYSICAL_BOUNDS`: the lower
 ends of the MPC's weights, which stand for weight 0; :func:`box_bound_cells`).
 
-Two objectives (:data:`OBJECTIVES`): ``"fod"``, Eq 9 as printed (:func:`tsompc.experiments.demerit`),
+Two objectives (:data:`OBJECTIVES`): ``"fod"``, Eq 9 as printed (:func:`tsompc.protocol.demerit`),
 and ``"itae"``, the ITAE of Eq 10 summed over both joints over the whole 5 s step, a standard
 objective without Eq 9's ``ts - tr`` term (which is negative for a response that jumps into the
 settling band in one sample; :func:`negative_fod_designs`). Whatever the objective tuned, every row
@@ -50,8 +50,9 @@ import pandas as pd
 
 from . import __version__
 from ._validation import positive_int
-from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, config_id, demerit
+from .protocol import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, config_id, demerit
 from .metrics import error_indices
+from .stats import inf_quantile
 from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, recorded_run
 from .trajectories import step
 
@@ -123,7 +124,7 @@ def designs(controller: str, Y) -> np.ndarray:
 
 def _step(controller: str, X, protocol: Protocol):
     X = np.atleast_2d(np.asarray(X, dtype=float))
-    ctrl = protocol.mpc(X) if _choice("controller", controller, STUDY_CONTROLLERS) == "mpc" else protocol.ctc(X)
+    ctrl = protocol.controller(_choice("controller", controller, STUDY_CONTROLLERS), X)
     return closed_loop(ctrl, protocol.plant(), step(), protocol.duration)
 
 
@@ -255,8 +256,6 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
     """Per (objective, controller, optimizer): runs, settled runs, and the medians of the objective
     tuned (``value``), of Eq 9's FoD, the ITAE, the peak torque and the energy of the tuned designs
     (inf counts as the worst value)."""
-    from .study import inf_quantile
-
     rows = []
     for (k, c, o), g in runs.groupby(["objective", "controller", "optimizer"], sort=False):
         rows.append({"objective": k, "controller": c, "optimizer": o, "runs": len(g), "settled": int(g["success"].sum()),

@@ -8,7 +8,7 @@ the fair protocol of :mod:`tsompc.fair` (both controllers limited to 500 N m), N
 (``pymoo.algorithms.moo.nsga2.NSGA2``) finds the designs that no other design beats in all four
 of, every one minimised on the unit step of §4.1:
 
-* ``fod`` -- Eq 9 as printed (:func:`tsompc.experiments.demerit`);
+* ``fod`` -- Eq 9 as printed (:func:`tsompc.protocol.demerit`);
 * ``u_peak`` -- the peak torque, max |u| over both joints (N m);
 * ``u_l2`` -- the control energy ``int |u|^2 dt`` over both joints (N^2 m^2 s);
 * ``c_min`` -- the smallest inertia scale ``c`` of the plant (both masses scaled by ``c``, the
@@ -34,7 +34,7 @@ import pandas as pd
 
 from . import __version__
 from ._validation import positive_int
-from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, closed_loop, config_id, demerit
+from .protocol import CTC_PARAMETERS, MPC_PARAMETERS, closed_loop, config_id, demerit
 from .fair import FAIR_BOXES, FAIR_PROTOCOL, _atomic_write, designs, evaluate
 from .study import STUDY_CONTROLLERS, _choice
 from .trajectories import step
@@ -75,7 +75,7 @@ def settles_at(controller: str, X, c, protocol=FAIR_PROTOCOL) -> np.ndarray:
     if not np.all(np.isfinite(c) & (c > 0)):
         raise ValueError(f"c must be finite numbers > 0; got {c.tolist()}")
     arms = [TwoLinkArm().perturbed(mass_error=float(ci) - 1.0) for ci in c]
-    ctrl = protocol.mpc(X) if controller == "mpc" else protocol.ctc(X)
+    ctrl = protocol.controller(controller, X)
     resp = closed_loop(ctrl, protocol.plant(arms), step(), protocol.duration)
     return np.isfinite(demerit(resp, protocol))
 

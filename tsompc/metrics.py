@@ -37,14 +37,13 @@ import numba
 import numpy as np
 
 from ._validation import finite_array, positive_scalar
+from .paper import ETA
 
 __all__ = [
     "StepMetrics", "ErrorIndices", "step_metrics", "fod", "error_indices",
     "ETA", "OVERSHOOT_UNITS", "INTEGRATION_RULES", "JOINT_COMBINATIONS", "FINAL_VALUES", "SETTLING_CONVENTIONS", "ITSE_READINGS",
 ]
 
-#: The paper's exponential factor of Eq 9: e^-0.6932 = 0.49997, both weights are 1/2 to 4 decimals.
-ETA = 0.6932
 #: Units in which the overshoot may enter the FoD (:func:`fod`).
 OVERSHOOT_UNITS = ("fraction", "percent")
 #: Quadrature rules of :func:`error_indices`.

@@ -45,10 +45,10 @@ from ._validation import finite_array, positive_int, positive_scalar
 from .arm import TwoLinkArm
 from .lpv import DISCRETIZATIONS, discretize, lpv_matrices
 
-__all__ = ["paper_weights", "READINGS", "MPCSolverError", "CvxpyMPC", "mpc_design"]
+__all__ = ["paper_weights", "WEIGHT_READINGS", "MPCSolverError", "CvxpyMPC", "mpc_design"]
 
 #: Readings accepted by :func:`paper_weights`.
-READINGS = ("as-printed", "swapped")
+WEIGHT_READINGS = ("as-printed", "swapped")
 
 #: Clarabel settings of the reference: tolerances far below the defaults (1e-8), so that
 #: the reference is accurate enough to check the fast engine at 1e-6 relative, and no
@@ -99,8 +99,8 @@ def paper_weights(Q1, Q2, R1, R2, *, reading: str) -> tuple[np.ndarray, np.ndarr
     >>> Q.tolist(), R.tolist()
     ([50.0, 50.0, 0.101, 0.101], [0.0, 0.0])
     """
-    if reading not in READINGS:
-        raise ValueError(f"reading must be one of {READINGS}; got {reading!r}")
+    if reading not in WEIGHT_READINGS:
+        raise ValueError(f"reading must be one of {WEIGHT_READINGS}; got {reading!r}")
     vals = np.broadcast_arrays(*(finite_array(n, v) for n, v in
                                  (("Q1", Q1), ("Q2", Q2), ("R1", R1), ("R2", R2))))
     for name, v in zip(("Q1", "Q2", "R1", "R2"), vals):

@@ -465,7 +465,7 @@ def nmpc_for(protocol, params, arm: TwoLinkArm | None = None, **kwargs) -> Nonli
 
     Parameters
     ----------
-    protocol : tsompc.experiments.Protocol
+    protocol : tsompc.protocol.Protocol
     params : array_like, shape (4,)
         The paper's ``(Q1, Q2, R1, R2)``, read by ``protocol.weight_reading``.
     arm : TwoLinkArm, optional
@@ -630,7 +630,7 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
 
     Parameters
     ----------
-    protocol : tsompc.experiments.Protocol
+    protocol : tsompc.protocol.Protocol
     params : array_like, shape (4,), optional
         ``(Q1, Q2, R1, R2)``; default the paper's TSO-MPC optimum.
     tasks : sequence of {"step", "fourier"}, optional
@@ -642,7 +642,9 @@ def compare(protocol, params=None, *, tasks=("step", "fourier"), **nmpc_kwargs) 
     -------
     Comparison
     """
-    from .experiments import PAPER_TABLE1_MPC, demerit, measure, tracking_summary
+    from .paper import PAPER_TABLE1_MPC
+    from .protocol import demerit, measure
+    from .tracking import tracking_summary
 
     tasks = tuple(tasks)
     if not tasks or any(t not in ("step", "fourier") for t in tasks):

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ._validation import positive_int
-from .robustness import CONTROLLERS, _controllers, inertia_scale, surface_matrix
+from .robustness import ROBUSTNESS_CONTROLLERS, _controllers, inertia_scale, surface_matrix
 
 __all__ = ["STATUS_SHADES", "status_table", "surface_heatmaps"]
 
@@ -59,7 +59,7 @@ def status_table(frame: pd.DataFrame, controller: str, column: str, status: str 
 
 
 def surface_heatmaps(frame: pd.DataFrame, column: str, label: str, status: str = "step_status", ok: str = "settled",
-                     log: bool = False, controllers=CONTROLLERS, levels=(0.55, 1.0, 2.0, 4.0)):
+                     log: bool = False, controllers=ROBUSTNESS_CONTROLLERS, levels=(0.55, 1.0, 2.0, 4.0)):
     """Heatmaps of one column over mass error x length error, one panel per controller.
 
     Cells whose ``status`` is not ``ok`` are shaded grey (:data:`STATUS_SHADES`); dashed white
@@ -76,7 +76,7 @@ def surface_heatmaps(frame: pd.DataFrame, column: str, label: str, status: str =
     log : bool, optional
         Draw ``log10`` of the values (floored at 1e-16; default False).
     controllers : sequence of str, optional
-        One panel each (default :data:`~tsompc.robustness.CONTROLLERS`).
+        One panel each (default :data:`~tsompc.robustness.ROBUSTNESS_CONTROLLERS`).
     levels : sequence of float, optional
         Inertia scales of the dashed curves (default 0.55, 1, 2, 4).
 

@@ -10,7 +10,7 @@ simulated (``integrator``), Eq 3 in the MPC (``discretization``), the rise limit
 the FoD (10-90 % or the time to 90 %), which sample dates the settling
 (``settling_convention``), whether the FoD sums or averages the links, and the width of
 the settling band.  :func:`reading_values` replays the paper's *reported* parameters
-(:func:`tsompc.experiments.paper_designs`) under every combination of
+(:func:`tsompc.protocol.paper_designs`) under every combination of
 :data:`READING_SPACE` and sets each of Table 1's 30 numbers (the settling time and
 overshoot of both links and the FoD of all six controllers) against the paper's.
 A number is *matched* when
@@ -34,13 +34,14 @@ import itertools
 import numpy as np
 import pandas as pd
 
-from .experiments import (FOD_LINKS, PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR, SETTLING_CONVENTIONS,
-                          Protocol, evaluate, paper_designs, step_responses)
+from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
+from .protocol import FOD_LINKS, SETTLING_CONVENTIONS, Protocol, paper_designs
+from .tracking import evaluate, step_responses
 from .lpv import DISCRETIZATIONS
 from .metrics import ITSE_READINGS
 from .plant import INTEGRATORS
 
-__all__ = ["READING_SPACE", "READINGS", "OS_TOLERANCE", "reading_values", "score_readings",
+__all__ = ["READING_SPACE", "READING_NAMES", "OS_TOLERANCE", "reading_values", "score_readings",
            "evaluate_readings", "best_reading", "one_at_a_time", "itse_readings"]
 
 #: The open readings and the values tested for each.
@@ -52,8 +53,8 @@ READING_SPACE = {
     "fod_links": FOD_LINKS,
     "settling_band": (0.02, 0.05),
 }
-#: Names of the readings (fields of :class:`tsompc.experiments.Protocol`).
-READINGS = tuple(READING_SPACE)
+#: Names of the readings (fields of :class:`tsompc.protocol.Protocol`).
+READING_NAMES = tuple(READING_SPACE)
 #: An overshoot matches Table 1 within this many percentage points.
 OS_TOLERANCE = 0.01
 
@@ -64,7 +65,7 @@ def _space(space):
         raise ValueError(f"space must be a non-empty dict of reading -> values; got {space!r}")
     unknown = [k for k in space if k not in READING_SPACE]
     if unknown:
-        raise ValueError(f"space holds unknown readings {unknown}; allowed: {READINGS}")
+        raise ValueError(f"space holds unknown readings {unknown}; allowed: {READING_NAMES}")
     for k, v in space.items():
         if len(tuple(v)) == 0:
             raise ValueError(f"space[{k!r}] must list at least one value")
@@ -136,7 +137,7 @@ def score_readings(values: pd.DataFrame) -> pd.DataFrame:
     deviations, each error capped at 1e3), ``fod_tso_mpc`` and ``fod_trial_and_error``
     (our FoD of the paper's MPC optimum and of the trial-and-error point).
     """
-    keys = [k for k in READINGS if k in values.columns]
+    keys = [k for k in READING_NAMES if k in values.columns]
     if not keys:
         raise ValueError("values must hold at least one reading column (from reading_values)")
     values = values.assign(rise_limits=values["rise_limits"].map(tuple)) if "rise_limits" in keys else values
@@ -175,7 +176,7 @@ def best_reading(summary: pd.DataFrame) -> dict:
         raise ValueError("summary is empty")
     top = summary.iloc[0]
     out = {}
-    for k in (k for k in READINGS if k in summary.columns):
+    for k in (k for k in READING_NAMES if k in summary.columns):
         v = top[k]
         out[k] = tuple(float(x) for x in v) if k == "rise_limits" else float(v) if k == "settling_band" else str(v)
     return out
@@ -198,7 +199,7 @@ def one_at_a_time(summary: pd.DataFrame, base: dict | None = None) -> pd.DataFra
         n_match, n_ts, n_os, n_fod, ts_mae, os_mae, fod_mae, fod_tso_mpc.
     """
     base = best_reading(summary) if base is None else dict(base)
-    keys = [k for k in READINGS if k in summary.columns]
+    keys = [k for k in READING_NAMES if k in summary.columns]
     if set(base) != set(keys):
         raise ValueError(f"base must give a value for each of {keys}; got {sorted(base)}")
     norm = summary.assign(rise_limits=summary["rise_limits"].map(tuple)) if "rise_limits" in keys else summary
@@ -227,7 +228,7 @@ def itse_readings(designs: pd.DataFrame | None = None, protocol: Protocol | None
     ----------
     designs : DataFrame, optional
         Rows with ``controller`` (a column of Table 2) and the parameters (default the
-        paper's reported parameters, :func:`tsompc.experiments.paper_designs`).
+        paper's reported parameters, :func:`tsompc.protocol.paper_designs`).
     protocol : Protocol, optional
         Default ``Protocol()``.
 

@@ -1,7 +1,9 @@
-"""Robustness beyond §4.4: error surfaces over (mass error, length error), measurement noise
-and torque disturbances, for the TSO-MPC and the TSO-CTC.
+"""Robustness: the experiment of §4.4 (Figures 6-7) and, beyond it, error surfaces over
+(mass error, length error), measurement noise and torque disturbances, for the TSO-MPC and the TSO-CTC.
 
     protocol, designs = Protocol(), paper_designs()
+    rob = robustness(designs, protocol)                 # §4.4: lengths or masses +-50 %, Figures 6-7
+    robustness_summary(rob, protocol); robustness_scan(designs, protocol)
     surf = surfaces(designs, protocol)                  # step and Eq 12 metrics on a 17 x 17 grid
     grid = surface_matrix(surf, "TSO-MPC", "fod")       # mass error x length error, for a heatmap
     noisy = noise_study(designs, protocol, sigmas=[0, 1e-4, 1e-3, 1e-2])
@@ -26,7 +28,7 @@ the 2 % band at the end, or never rose) or ``"diverged"`` (stopped by the closed
 :mod:`tsompc.closed_loop`).  Times that do not exist are ``inf``, as is every metric of a
 diverged loop and the FoD of an unsettled one.
 
-Every loop runs through :func:`tsompc.experiments.closed_loop` (re-exported here as
+Every loop runs through :func:`tsompc.protocol.closed_loop` (re-exported here as
 :func:`closed_loop`): the MPC through its compiled loop when there is neither noise nor
 disturbance, otherwise through the reference loop :func:`tsompc.closed_loop.simulate`,
 which the compiled one equals bit for bit.
@@ -41,18 +43,21 @@ from ._validation import finite_array, nonnegative_scalar, positive_int, positiv
 from .arm import TwoLinkArm
 from .closed_loop import Response
 from .disturbances import DifferencedNoise, MeasurementNoise, StepTorque
-from .experiments import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, demerit, measure
+from .plant import Plant
+from .protocol import Protocol, closed_loop, controller_kind, demerit, design_controller, design_params, measure
+from .tracking import response_frame, select_loops, tracking_summary
 from .trajectories import fourier, step
 
 __all__ = [
-    "DEFAULT_ERRORS", "CONTROLLERS", "STATUSES", "inertia_scale", "error_grid", "design_controller",
+    "DEFAULT_ERRORS", "ROBUSTNESS_CONTROLLERS", "STATUSES", "inertia_scale", "error_grid", "design_controller",
     "closed_loop", "robustness_cells", "surfaces", "surface_matrix", "noise_study", "disturbance_study",
+    "robustness", "robustness_cases", "robustness_scan", "robustness_summary", "robustness_frame",
 ]
 
 #: Relative plant errors of the default grid, for the masses and the lengths: -60 % to +100 % in steps of 10 %.
 DEFAULT_ERRORS = tuple((np.round(np.arange(-0.6, 1.0 + 1e-9, 0.1), 10) + 0.0).tolist())
 #: The controllers compared by default: the paper's tuned MPC and its TSO-tuned CTC (Table 1).
-CONTROLLERS = ("TSO-MPC", "TSO-CTC")
+ROBUSTNESS_CONTROLLERS = ("TSO-MPC", "TSO-CTC")
 #: Values of the ``status`` columns.
 STATUSES = ("settled", "tracking", "unsettled", "diverged")
 
@@ -106,14 +111,6 @@ def error_grid(mass_errors=DEFAULT_ERRORS, length_errors=DEFAULT_ERRORS) -> pd.D
                          "inertia_scale": inertia_scale(M.ravel(), L.ravel())})
 
 
-def _kind(name: str) -> str:
-    if isinstance(name, str) and name.endswith("-MPC"):
-        return "mpc"
-    if isinstance(name, str) and name.endswith("-CTC"):
-        return "ctc"
-    raise ValueError(f"controller names end in '-MPC' or '-CTC'; got {name!r}")
-
-
 def _controllers(controllers) -> list[str]:
     """``controllers`` as a non-empty list of names (a lone string is refused, not split into letters)."""
     if isinstance(controllers, str) or not hasattr(controllers, "__iter__"):
@@ -122,40 +119,8 @@ def _controllers(controllers) -> list[str]:
     if not names or not all(isinstance(n, str) for n in names):
         raise ValueError(f"controllers must be a non-empty sequence of names such as ['TSO-MPC']; got {controllers!r}")
     for n in names:
-        _kind(n)
+        controller_kind(n)
     return names
-
-
-def design_controller(designs: pd.DataFrame, name: str, protocol: Protocol, n_loops: int = 1):
-    """The controller of the first row of ``designs`` named ``name``, driving ``n_loops`` identical loops.
-
-    Parameters
-    ----------
-    designs : pandas.DataFrame
-        A ``controller`` column and the parameter columns (:func:`tsompc.experiments.paper_designs`).
-    name : str
-        E.g. ``"TSO-MPC"`` (an MPC, :meth:`Protocol.mpc`) or ``"TSO-CTC"`` (:meth:`Protocol.ctc`);
-        both keep the nominal model arm.
-    protocol : Protocol
-    n_loops : int, optional
-        How many copies of the design run as one population (default 1).
-    """
-    kind = _kind(name)
-    n_loops = positive_int("n_loops", n_loops)
-    if "controller" not in designs:
-        raise ValueError("designs must have a 'controller' column and the parameter columns")
-    rows = designs[designs["controller"] == name]
-    if rows.empty:
-        raise ValueError(f"designs hold no row for {name!r}; they hold {sorted(set(designs['controller']))}")
-    cols = list(MPC_PARAMETERS if kind == "mpc" else CTC_PARAMETERS)
-    missing = [c for c in cols if c not in designs]
-    if missing:
-        raise ValueError(f"designs lack the parameter columns {missing}")
-    x = rows.iloc[[0]][cols].to_numpy(float)
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"the {name} row of designs holds a non-finite parameter")
-    X = np.repeat(x, n_loops, axis=0)
-    return protocol.mpc(X) if kind == "mpc" else protocol.ctc(X)
 
 
 def _step_columns(resp: Response, protocol: Protocol) -> dict:
@@ -194,7 +159,7 @@ def _fourier_columns(resp: Response, after: float) -> dict:
     return out
 
 
-def robustness_cells(designs: pd.DataFrame, protocol: Protocol, cells, controllers=CONTROLLERS) -> pd.DataFrame:
+def robustness_cells(designs: pd.DataFrame, protocol: Protocol, cells, controllers=ROBUSTNESS_CONTROLLERS) -> pd.DataFrame:
     """Step and Eq 12 metrics of each controller on plants with the given (mass, length) errors.
 
     Each controller keeps the nominal model; all cells run as one population per
@@ -209,7 +174,7 @@ def robustness_cells(designs: pd.DataFrame, protocol: Protocol, cells, controlle
     cells : array_like, shape (n, 2)
         Pairs ``(mass_error, length_error)``, each > -1.
     controllers : sequence of str, optional
-        Names in ``designs`` (default :data:`CONTROLLERS`).
+        Names in ``designs`` (default :data:`ROBUSTNESS_CONTROLLERS`).
 
     Returns
     -------
@@ -238,7 +203,7 @@ def robustness_cells(designs: pd.DataFrame, protocol: Protocol, cells, controlle
 
 
 def surfaces(designs: pd.DataFrame, protocol: Protocol, mass_errors=DEFAULT_ERRORS, length_errors=DEFAULT_ERRORS,
-             controllers=CONTROLLERS) -> pd.DataFrame:
+             controllers=ROBUSTNESS_CONTROLLERS) -> pd.DataFrame:
     """:func:`robustness_cells` on every pair of :func:`error_grid` (default 17 x 17, -60 % to +100 %)."""
     grid = error_grid(mass_errors, length_errors)
     return robustness_cells(designs, protocol, grid[["mass_error", "length_error"]].to_numpy(), controllers)
@@ -283,7 +248,7 @@ def _tail_start(name: str, window: float, duration: float, protocol: Protocol) -
 
 def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rates: str = "white", rate_ratio: float = 0.0,
                 replicates: int = 5, seed: int = 0, reference: str = "step", window: float = 2.0,
-                controllers=CONTROLLERS) -> pd.DataFrame:
+                controllers=ROBUSTNESS_CONTROLLERS) -> pd.DataFrame:
     """Each controller on the nominal plant with Gaussian noise on the measured state.
 
     The angles are measured with white noise of standard deviation ``sigma`` (rad).  With
@@ -316,7 +281,7 @@ def noise_study(designs: pd.DataFrame, protocol: Protocol, sigmas, *, rates: str
         The RMS errors and torques are taken over the last ``window`` seconds (default 2.0),
         at least ``protocol.Ts`` and at most the run's duration.
     controllers : sequence of str, optional
-        Names in ``designs`` (default :data:`CONTROLLERS`).
+        Names in ``designs`` (default :data:`ROBUSTNESS_CONTROLLERS`).
 
     Returns
     -------
@@ -377,7 +342,7 @@ def _tail_frame(resp: Response, protocol: Protocol, reference: str, after: float
 
 
 def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, at: float = 1.0,
-                      reference: str = "step", window: float = 1.0, controllers=CONTROLLERS) -> pd.DataFrame:
+                      reference: str = "step", window: float = 1.0, controllers=ROBUSTNESS_CONTROLLERS) -> pd.DataFrame:
     """Each controller on the nominal plant with a step load torque from ``at`` seconds on.
 
     The load (:class:`~tsompc.disturbances.StepTorque`) acts on both joints; all
@@ -397,7 +362,7 @@ def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, 
         The offset is the mean deviation over the last ``window`` seconds (default 1.0), at
         least ``protocol.Ts`` and at most the run's duration.
     controllers : sequence of str, optional
-        Names in ``designs`` (default :data:`CONTROLLERS`).
+        Names in ``designs`` (default :data:`ROBUSTNESS_CONTROLLERS`).
 
     Returns
     -------
@@ -437,4 +402,114 @@ def disturbance_study(designs: pd.DataFrame, protocol: Protocol, amplitudes, *, 
         for j in range(2):
             df[f"offset_link{j + 1}"] = offset[:, j]
         frames.append(df.drop(columns=[c for c in df if c.startswith(("rms_", "max_"))]))
+    return pd.concat(frames, ignore_index=True)
+
+
+# ------------------------------------------------------------------------------------------
+# §4.4: the nominal TSO-MPC on plants with link-length or link-mass errors (Figures 6-7)
+def robustness(designs: pd.DataFrame, protocol: Protocol) -> dict[tuple[str, str], Response]:
+    """§4.4: the nominal TSO-MPC on plants with link-length or link-mass errors (Figures 6-7).
+
+    For each parameter (``"length"``, ``"mass"``) and reference (``"step"``,
+    ``"fourier"``) one population of three loops: the nominal plant, and the plant with
+    that parameter scaled by ``1 + e`` and ``1 - e`` (``e = protocol.robustness_error``)
+    while the controller keeps the nominal model.
+
+    Returns
+    -------
+    dict
+        ``(parameter, reference) -> Response`` of three loops, in the order of
+        :func:`robustness_cases`.
+    """
+    X = design_params(designs, "TSO-MPC")
+    out = {}
+    for parameter in ("length", "mass"):
+        arms = [TwoLinkArm().perturbed(**{f"{parameter}_error": e}) for e in robustness_cases(protocol)]
+        plant = Plant(arms, Ts=protocol.Ts, integrator=protocol.integrator)
+        ctrl = protocol.mpc(np.repeat(X, len(arms), axis=0))
+        for ref_name, ref, dur in (("step", step(), protocol.duration),
+                                   ("fourier", fourier(**protocol.fourier), protocol.trajectory_duration)):
+            out[(parameter, ref_name)] = closed_loop(ctrl, plant, ref, dur)
+    return out
+
+
+def robustness_cases(protocol: Protocol) -> tuple[float, float, float]:
+    """The relative plant errors of §4.4: ``(0, +e, -e)``."""
+    e = protocol.robustness_error
+    return (0.0, e, -e)
+
+
+def robustness_scan(designs: pd.DataFrame, protocol: Protocol, errors=None, where: str = "plant") -> pd.DataFrame:
+    """Unit-step FoD, settling, overshoot and divergence of TSO-MPC against a range of errors.
+
+    Parameters
+    ----------
+    designs : DataFrame
+        Holds a ``"TSO-MPC"`` row with the parameters (the first is used).
+    protocol : Protocol
+    errors : array_like, optional
+        Relative errors of the lengths or masses, each in (-1, 1) (default -0.5 to 0.5
+        in steps of 0.05).
+    where : {"plant", "model"}, optional
+        Which side carries the error: the plant, with the controller keeping the nominal
+        model (default, §4.4 as this book reads it), or the controller's model, with the
+        nominal plant.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per parameter (``"length"``, ``"mass"``) and error: where, diverged,
+        fod, ts_link1/2, os_link1/2 (%), ess_link1/2.
+    """
+    if where not in ("plant", "model"):
+        raise ValueError(f"where must be 'plant' or 'model'; got {where!r}")
+    errors = np.round(np.linspace(-0.5, 0.5, 21), 12) if errors is None else np.asarray(errors, dtype=float)
+    if errors.ndim != 1 or errors.size == 0 or not np.all((errors > -1.0) & (errors < 1.0)):
+        raise ValueError(f"errors must be a non-empty 1-D array of numbers in (-1, 1); got {errors!r}")
+    X = design_params(designs, "TSO-MPC")
+    rows = []
+    for parameter in ("length", "mass"):
+        arms = [TwoLinkArm().perturbed(**{f"{parameter}_error": float(e)}) for e in errors]
+        if where == "plant":
+            ctrl, plant = protocol.mpc(np.repeat(X, errors.size, axis=0)), protocol.plant(arms)
+        else:
+            ctrl, plant = protocol.mpc(np.repeat(X, errors.size, axis=0), arm=arms), protocol.plant()
+        resp = closed_loop(ctrl, plant, step(), protocol.duration)
+        m = measure(resp, protocol)
+        J = demerit(resp, protocol, m)
+        for i, e in enumerate(errors):
+            rows.append({"parameter": parameter, "where": where, "error": float(e), "diverged": bool(resp.diverged[i]),
+                         "fod": J[i], "ts_link1": m.settling_time[i, 0], "ts_link2": m.settling_time[i, 1],
+                         "os_link1": m.overshoot[i, 0], "os_link2": m.overshoot[i, 1],
+                         "ess_link1": m.steady_state_error[i, 0], "ess_link2": m.steady_state_error[i, 1]})
+    return pd.DataFrame(rows)
+
+
+def robustness_summary(rob: dict, protocol: Protocol) -> pd.DataFrame:
+    """Per parameter, error and joint: step settling time, overshoot, steady-state error and
+    FoD, and the Fourier run's largest error after ``protocol.transient`` and final error."""
+    rows = []
+    for parameter in ("length", "mass"):
+        st, fo = rob[(parameter, "step")], rob[(parameter, "fourier")]
+        m = measure(st, protocol)
+        J = demerit(st, protocol, m)
+        for p, e in enumerate(robustness_cases(protocol)):
+            tr = tracking_summary(select_loops(fo, [p]), after=protocol.transient)
+            for j in range(2):
+                rows.append({"parameter": parameter, "error": e, "joint": j + 1,
+                             "step_ts": m.settling_time[p, j], "step_os": m.overshoot[p, j],
+                             "step_ess": m.steady_state_error[p, j], "step_fod": J[p],
+                             "step_diverged": bool(st.diverged[p]),
+                             "fourier_max_abs_error": tr["max_abs_error"][j], "fourier_final_error": tr["final_error"][j],
+                             "fourier_diverged": bool(fo.diverged[p])})
+    return pd.DataFrame(rows)
+
+
+def robustness_frame(rob: dict, protocol: Protocol) -> pd.DataFrame:
+    """The responses of :func:`robustness` as one tidy frame (figure, parameter, error, reference, ...)."""
+    frames = []
+    for (parameter, ref_name), resp in rob.items():
+        for p, e in enumerate(robustness_cases(protocol)):
+            frames.append(response_frame(select_loops(resp, [p]), figure=6 if parameter == "length" else 7,
+                                         parameter=parameter, error=e, reference=ref_name))
     return pd.concat(frames, ignore_index=True)

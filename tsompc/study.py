@@ -32,10 +32,10 @@ recomputed from its own seed alone, whatever else was run, in whatever order.
 
 **Statistics.**  Unsettled designs have FoD = inf; every rank statistic here treats inf as
 the worst value (tied among themselves), quantiles are inf where they reach an inf
-(:func:`inf_quantile`), and the success rate is the fraction of runs with a finite FoD.
+(:func:`tsompc.stats.inf_quantile`), and the success rate is the fraction of runs with a finite FoD.
 Pairwise comparisons are two-sided Mann-Whitney U tests (independent seeds), with Holm's
-step-down correction (:func:`holm`) within each family, and the Vargha-Delaney effect size
-(:func:`a12`).
+step-down correction (:func:`tsompc.stats.holm`) within each family, and the Vargha-Delaney effect size
+(:func:`tsompc.stats.a12`).
 
 **Orientation of the box.**  A run can see its search box *mirrored* (``orientation="mirrored"``):
 the optimizer proposes ``y`` in the same box ``[lb, ub]`` and the objective simulates the design
@@ -75,10 +75,14 @@ from scipy import stats
 
 from . import __version__
 from ._validation import positive_int
+from .stats import a12, holm, inf_quantile
+from .stats import mann_whitney_p as _mwu
+from .stats import rank_anova as _rank_anova
+from .stats import worst_last as _ranked
 
 __all__ = [
     "STUDY_OPTIMIZERS", "STUDY_CONTROLLERS", "RUN_COLUMNS", "CURVE_COLUMNS", "run_seed", "capped_best",
-    "run_one", "run_study", "load_runs", "holm", "a12", "inf_quantile", "summary", "pairwise",
+    "run_one", "run_study", "load_runs", "summary", "pairwise",
     "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
     "read_provenance", "check_rerun_row", "recorded_run", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
     "R_MIN", "search_box",
@@ -112,12 +116,12 @@ def _choice(name: str, value, allowed) -> str:
 
 
 def _protocol(protocol):
-    from .experiments import Protocol
+    from .protocol import Protocol
 
     if protocol is None:
         return Protocol()
     if not isinstance(protocol, Protocol):
-        raise ValueError(f"protocol must be a tsompc.experiments.Protocol; got {type(protocol).__name__}")
+        raise ValueError(f"protocol must be a tsompc.protocol.Protocol; got {type(protocol).__name__}")
     return protocol
 
 
@@ -308,7 +312,7 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
         :data:`CURVE_COLUMNS` (and ``orientation`` unless plain): best FoD so far after
         ``curve_step, 2 curve_step, ...`` evaluations, up to the budget.
     """
-    from .experiments import config_id, ctc_objective, mpc_objective
+    from .protocol import config_id, fod_objective
     from .optim import make_optimizer
 
     _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
@@ -318,7 +322,7 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
     budget = _budget(protocol, budget)
     step = protocol.n_agents if curve_step is None else positive_int("curve_step", curve_step)
     seed = run_seed(protocol.root_seed, optimizer, controller, replicate, orientation)
-    f = mpc_objective(protocol) if controller == "mpc" else ctc_objective(protocol)
+    f = fod_objective(protocol, controller)
     lb, ub = protocol.bounds(controller)
     ylb, yub = search_box(lb, ub, orientation)
     opt = make_optimizer(optimizer, ylb, yub, n_agents=protocol.n_agents, n_iter=protocol.n_iter, seed=seed)
@@ -461,7 +465,7 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
     """
     from tqdm.auto import tqdm
 
-    from .experiments import config_id
+    from .protocol import config_id
 
     protocol = _protocol(protocol)
     budget = _budget(protocol, budget)
@@ -529,73 +533,6 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
 
 # ------------------------------------------------------------------------------------------
 # Statistics
-def holm(pvalues) -> np.ndarray:
-    """Holm's step-down adjusted p-values (Holm 1979), in the input order.
-
-    With the m p-values sorted ascending, ``p_(i)`` becomes ``max_{j <= i} min(1, (m - j + 1) p_(j))``;
-    rejecting where the adjusted value is ``<= alpha`` controls the family-wise error at ``alpha``.
-    NaN is not allowed.
-    """
-    p = np.asarray(pvalues, dtype=float)
-    if p.ndim != 1 or not np.all((p >= 0) & (p <= 1)):
-        raise ValueError(f"pvalues must be a 1-D array of numbers in [0, 1]; got {pvalues!r}")
-    m = p.size
-    order = np.argsort(p, kind="stable")
-    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
-    out = np.empty(m)
-    out[order] = adjusted
-    return out
-
-
-def _ranked(values) -> np.ndarray:
-    """FoD values with NaN and inf replaced by one finite value above every finite one (the worst)."""
-    v = np.asarray(values, dtype=float)
-    if v.ndim != 1 or v.size == 0:
-        raise ValueError("samples must be non-empty 1-D arrays")
-    finite = np.isfinite(v)
-    top = np.max(v[finite]) if finite.any() else 0.0
-    return np.where(finite, v, abs(top) * 2.0 + 1.0)
-
-
-def _joint(x, y) -> tuple[np.ndarray, np.ndarray]:
-    """Two samples with their NaN and inf replaced by one common value above every finite one."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if x.ndim != 1 or y.ndim != 1 or x.size == 0 or y.size == 0:
-        raise ValueError("samples must be non-empty 1-D arrays")
-    both = _ranked(np.concatenate([x, y]))
-    return both[:x.size], both[x.size:]
-
-
-def a12(x, y) -> float:
-    """Vargha-Delaney effect size for minimisation: ``P(X < Y) + P(X = Y) / 2``.
-
-    The probability that a run from ``x`` has a smaller (better) FoD than one from ``y``;
-    0.5 is no effect, 0.56 / 0.64 / 0.71 (or their mirror images) are Vargha and Delaney's
-    (2000) small / medium / large.  inf (and NaN) is the worst value, tied with itself.
-    """
-    a, b = _joint(x, y)
-    less = (a[:, None] < b[None, :]).sum()
-    ties = (a[:, None] == b[None, :]).sum()
-    return float((less + 0.5 * ties) / (a.size * b.size))
-
-
-def inf_quantile(values, q) -> float:
-    """The ``q`` quantile (linear interpolation) with inf as the largest value.
-
-    inf wherever the interpolation touches an inf; NaN counts as inf.
-    """
-    v = np.sort(np.where(np.isfinite(np.asarray(values, dtype=float)), values, np.inf))
-    if v.size == 0:
-        raise ValueError("values must not be empty")
-    if not 0.0 <= q <= 1.0:
-        raise ValueError(f"q must be a number in [0, 1]; got {q!r}")
-    h = (v.size - 1) * q
-    lo, hi = int(np.floor(h)), int(np.ceil(h))
-    if not (np.isfinite(v[lo]) and np.isfinite(v[hi])):
-        return float("inf")
-    return float(v[lo] + (h - lo) * (v[hi] - v[lo]))
-
-
 def _check_runs(runs: pd.DataFrame) -> None:
     missing = [c for c in ("optimizer", "controller", "replicate", "fod") if c not in runs]
     if missing:
@@ -625,7 +562,7 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
     of the FoD, first of equals; NaN if that run has no settling design).  The parameters of
     one run are a design; per-parameter medians over runs that end in different regions are not.
     """
-    from .experiments import CTC_PARAMETERS, MPC_PARAMETERS
+    from .protocol import CTC_PARAMETERS, MPC_PARAMETERS
 
     _check_runs(runs)
     ranks = _within_ranks(runs)
@@ -646,13 +583,6 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
                          "best": float(np.min(v)), "mean_rank": float(ranks[sel].mean()),
                          "parameters": ", ".join(names), **params})
     return pd.DataFrame(rows)
-
-
-def _mwu(x, y) -> float:
-    a, b = _joint(x, y)
-    if np.all(np.concatenate([a, b]) == a[0]):
-        return 1.0                                   # identical samples: no evidence of a difference
-    return float(stats.mannwhitneyu(a, b, alternative="two-sided", method="asymptotic").pvalue)
 
 
 def pairwise(runs: pd.DataFrame) -> pd.DataFrame:
@@ -778,38 +708,15 @@ def orientation_effect(plain: pd.DataFrame, mirrored: pd.DataFrame) -> pd.DataFr
 def rank_anova(runs: pd.DataFrame) -> pd.DataFrame:
     """Two-way decomposition of the pooled ranks of the FoD: controller, optimizer, interaction.
 
-    The balanced two-way ANOVA sums of squares of the ranks (inf the worst, ties averaged),
-    the design of the Scheirer-Ray-Hare test.  Columns: source, ss, share (of the total sum of
-    squares, an eta squared), df, H (``ss / MS_total``, approximately chi-square with df under
-    no effect) and p.  Needs the same number of runs in every cell.
+    :func:`tsompc.stats.rank_anova` of the runs' FoD by controller and optimizer: the balanced
+    two-way ANOVA sums of squares of the ranks (inf the worst, ties averaged), the design of the
+    Scheirer-Ray-Hare test.  Columns: source, ss, share (of the total sum of squares, an eta
+    squared), df, H (``ss / MS_total``, approximately chi-square with df under no effect) and p.
+    Needs the same number of runs in every cell.
     """
     _check_runs(runs)
-    r = stats.rankdata(_ranked(runs["fod"].to_numpy(float)))
-    d = pd.DataFrame({"c": runs["controller"].to_numpy(), "o": runs["optimizer"].to_numpy(), "r": r})
-    cells = d.groupby(["c", "o"])["r"]
-    n = cells.size()
-    a, b = d["c"].nunique(), d["o"].nunique()
-    if n.nunique() != 1 or len(n) != a * b:
-        raise ValueError("rank_anova needs a balanced design: the same number of runs for every "
-                         "controller and optimizer")
-    k = int(n.iloc[0])
-    grand = r.mean()
-    mc = d.groupby("c")["r"].mean()
-    mo = d.groupby("o")["r"].mean()
-    mcell = cells.mean()
-    ss_c = b * k * float(((mc - grand) ** 2).sum())
-    ss_o = a * k * float(((mo - grand) ** 2).sum())
-    inter = [mcell[(ci, oi)] - mc[ci] - mo[oi] + grand for ci, oi in mcell.index]
-    ss_i = k * float(np.sum(np.square(inter)))
-    ss_t = float(((r - grand) ** 2).sum())
-    ms_t = ss_t / (r.size - 1)
-    rows = []
-    for src, ss, df in (("controller", ss_c, a - 1), ("optimizer", ss_o, b - 1),
-                        ("interaction", ss_i, (a - 1) * (b - 1)), ("residual", ss_t - ss_c - ss_o - ss_i, np.nan)):
-        H = ss / ms_t if src != "residual" else np.nan
-        p = float(stats.chi2.sf(H, df)) if src != "residual" and df > 0 else np.nan
-        rows.append({"source": src, "ss": ss, "share": ss / ss_t, "df": df, "H": H, "p": p})
-    return pd.DataFrame(rows)
+    return _rank_anova(runs["fod"].to_numpy(float), runs["controller"].to_numpy(), runs["optimizer"].to_numpy(),
+                       names=("controller", "optimizer"))
 
 
 def best_optimizers(runs: pd.DataFrame, pairs: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -867,7 +774,7 @@ def provenance_record(protocol, *, budget: int, seeds: int, optimizers, controll
     import numba
     import scipy
 
-    from .experiments import config_id
+    from .protocol import config_id
 
     from .reproducibility import platform_record
 

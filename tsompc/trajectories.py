@@ -16,16 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validation import finite_array, positive_int, positive_scalar
+from .paper import PAPER_FOURIER
 
 __all__ = ["Trajectory", "step", "fourier", "PAPER_FOURIER"]
-
-#: The coefficients of §4.3: five harmonics, fundamental 0.5 rad/s, offsets q0.
-PAPER_FOURIER = {
-    "a": [[0.156, -0.478, 0.078, -0.388, -0.070], [0.064, -0.335, 0.451, 0.292, 0.746]],
-    "b": [[0.088, 0.253, -0.207, 0.549, 0.150], [-0.125, 0.292, -0.369, 0.557, 0.564]],
-    "q0": [0.168, 0.193],
-    "wf": 0.5,
-}
 
 
 @dataclass(frozen=True)
