@@ -6,7 +6,7 @@ exclude_patterns: [_build, .ci, .ci-venv, .pytest_cache, .hypothesis, "**/.*", t
 
 execute:
   # Notebooks are committed executed and checked by nbval (pytest); the book renders
-  # those outputs. Re-execute with:  python -m tsompc.notebooks
+  # those outputs. Re-execute with:  python -m tsompc._book.notebooks
   execute_notebooks: "off"
   raise_on_error: true
 

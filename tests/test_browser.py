@@ -43,7 +43,7 @@ from pathlib import Path
 
 import pytest
 
-from tsompc.notebooks import toc_files
+from tsompc._book.notebooks import toc_files
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "_build" / "browser"

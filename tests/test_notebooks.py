@@ -1,4 +1,4 @@
-"""Tests of tsompc.notebooks: execution times file, environment and toc helpers, in-place execution."""
+"""Tests of tsompc._book.notebooks: execution times file, environment and toc helpers, in-place execution."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-from tsompc.notebooks import (
+from tsompc._book.notebooks import (
     TIMES_COLUMNS,
     TIMES_FILE,
     execute_notebooks,
@@ -188,7 +188,7 @@ def test_execute_rejects_bad_arguments(book):
 
 def test_main_help_and_bad_names(capsys):
     assert main(["--help"]) == 0
-    assert "usage: python -m tsompc.notebooks [NAME ...]" in capsys.readouterr().out
+    assert "usage: python -m tsompc._book.notebooks [NAME ...]" in capsys.readouterr().out
     assert main(["--bogus"]) == 2
     bad = capsys.readouterr()
     assert "usage:" in bad.err and not bad.out                                 # a wrong option goes to stderr

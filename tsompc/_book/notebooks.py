@@ -1,4 +1,4 @@
-"""Re-execute the book's notebooks in place: ``python -m tsompc.notebooks [NAME ...]``.
+"""Re-execute the book's notebooks in place: ``python -m tsompc._book.notebooks [NAME ...]``.
 
 Every notebook under ``book/`` (or only those whose file name contains one of the
 given substrings) is run top to bottom in a fresh kernel of the current Python and
@@ -27,7 +27,7 @@ import sys
 import time
 from pathlib import Path
 
-from ._validation import positive_int
+from .._validation import positive_int
 
 __all__ = [
     "TIMES_COLUMNS",
@@ -246,7 +246,7 @@ def execute_notebooks(names: list[str] | None = None, book: Path | None = None, 
     """
     import nbformat
 
-    book = Path(book) if book is not None else Path(__file__).resolve().parents[1] / "book"
+    book = Path(book) if book is not None else Path(__file__).resolve().parents[2] / "book"
     timeout = positive_int("timeout", timeout)
     every = sorted(book.glob("*.ipynb"))
     paths = [p for p in every if not names or any(n in p.name for n in names)]
@@ -285,11 +285,11 @@ def _execute_one(path: Path, nb, timeout: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m tsompc.notebooks [NAME ...]``; returns the exit status."""
+    """Entry point of ``python -m tsompc._book.notebooks [NAME ...]``; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if any(a.startswith("-") for a in argv):
         ok = set(argv) <= {"-h", "--help"}
-        print(__doc__.split("\n\n")[0] + "\n\nusage: python -m tsompc.notebooks [NAME ...]",
+        print(__doc__.split("\n\n")[0] + "\n\nusage: python -m tsompc._book.notebooks [NAME ...]",
               file=sys.stdout if ok else sys.stderr)
         return 0 if ok else 2
     try:
