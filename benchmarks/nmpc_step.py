@@ -55,8 +55,8 @@ import pandas as pd  # noqa: E402
 
 import tsompc  # noqa: E402
 from tsompc.closed_loop import simulate  # noqa: E402
-from tsompc.paper import PAPER_TABLE1_MPC
-from tsompc.protocol import Protocol
+from tsompc.paper import PAPER_TABLE1_MPC  # noqa: E402
+from tsompc.protocol import Protocol  # noqa: E402
 from tsompc.mpc import CvxpyMPC, paper_weights  # noqa: E402
 from tsompc.nmpc import TimedController, nmpc_for  # noqa: E402
 from tsompc.trajectories import fourier, step  # noqa: E402

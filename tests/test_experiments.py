@@ -1,5 +1,6 @@
-"""Tests of tsompc.experiments: the protocol, its measurements, the population objectives,
-tuning trials and their seeds, the tables and the experiments of Figures 3-7."""
+"""Tests of the experiments of §4 (tsompc.protocol, tsompc.tracking, tsompc.tuning, §4.4 of tsompc.robustness,
+tsompc.reproduce): the protocol, its measurements, the population objectives, tuning trials and their seeds,
+the tables and the experiments of Figures 3-7."""
 
 import math
 from pathlib import Path

@@ -21,8 +21,7 @@ import numpy as np
 import pandas as pd
 
 from .paper import PAPER_TABLE1, PAPER_TABLE2, TABLE1_CONTROLLERS
-from .protocol import (PARAMETER_COLUMNS, Protocol, controller_kind, fod_objective, paper_designs, parameter_row,
-                       stamp, trial_seed)
+from .protocol import PARAMETER_COLUMNS, Protocol, fod_objective, paper_designs, parameter_row, stamp, trial_seed
 from .tracking import evaluate
 
 __all__ = ["TrialResult", "tune", "run_trials", "trials_frame", "convergence", "table1", "replay", "table2",
