@@ -11,6 +11,7 @@ names the code that made it.  Outside a checkout (an installed wheel) the metada
 from __future__ import annotations
 
 import functools
+import subprocess
 from pathlib import Path
 
 #: The base version when git knows no tag (setuptools-scm's ``fallback_version`` in pyproject.toml).
@@ -42,3 +43,21 @@ def version() -> str:
         return installed("tsompc")
     except PackageNotFoundError:
         return FALLBACK + "+unknown"
+
+
+def git_commit(path: Path | None = None) -> dict:
+    """``{"commit": sha or None, "dirty": bool or None}`` of the git checkout holding ``path``.
+
+    Read-only (``git rev-parse`` and ``git status --porcelain``, untracked files
+    included: a tree with an untracked module is dirty); None when git or a checkout
+    is not available.
+    """
+    where = Path(__file__).resolve().parent if path is None else Path(path)
+    try:
+        sha = subprocess.run(["git", "-C", str(where), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=10, check=True).stdout.strip()
+        status = subprocess.run(["git", "-C", str(where), "status", "--porcelain", "--untracked-files=normal"],
+                                capture_output=True, text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": sha or None, "dirty": bool(status.strip())}

@@ -1,79 +1,37 @@
-"""Command line: ``python -m tsompc reproduce [--trials N] [--jobs J] [--out DIR] ...``.
+"""Command line: ``python -m tsompc {reproduce,study,fronts,validate} ...`` (``--help`` for examples).
 
-``reproduce`` runs every experiment of the paper's §4 (:func:`tsompc.experiments.reproduce`)
-and writes tidy CSV files into ``DIR`` (default ``results``), one per table or figure,
-plus ``provenance.json``: the package version, the git commit (if the package runs
-from a git checkout), the full :class:`~tsompc.experiments.Protocol`, its ``config_id``,
-the root seed and every trial's seed, the command line, the joblib backend and the
-wall time.  The summary tables also carry the columns ``tsompc_version``, ``config_id``
-and ``root_seed``.  The same options give byte-identical CSV files on every run,
-whatever ``--jobs`` and ``--backend`` are.
+``reproduce`` runs every experiment of the paper's §4 (:func:`tsompc.reproduce.reproduce`) and writes
+tidy CSV files into ``--out`` (default ``results``), one per table or figure, and ``provenance.json``:
+the version and git commit, the full :class:`~tsompc.protocol.Protocol`, its ``config_id``, the root
+seed and every trial's seed, the command line, the engine, the wall time, the platform, every
+installed distribution and the SHA-256 of each file (:func:`provenance`, :func:`write_results`).
+``--out`` is checked before anything is computed; every file is written atomically and the
+provenance last.  The same options give identical CSV files whatever ``--jobs`` and ``--backend``.
 
-A progress bar of the tuning trials goes to stderr (``--no-progress`` turns it off).
+``study`` runs the factorial study (:mod:`tsompc.study`; ``--orientation mirrored|log`` its mirrored
+and log10 boxes) or, with ``--space fair``, the fair comparison (:mod:`tsompc.fair`); ``fronts`` the
+trade-off fronts (:mod:`tsompc.fronts`); ``validate`` the optimizers' benchmark validation
+(:mod:`tsompc.optim.validation`).  The studies run through :mod:`tsompc.runner`: resumable, every
+finished run recorded at once and merged into the CSV files, several processes allowed on one
+``--out``, one provenance session per invocation (also an interrupted one: exit status 130).
 
-``study`` runs the factorial study of :mod:`tsompc.study` (every optimizer x both
-controllers x ``--seeds`` replicates at one evaluation budget) and writes
-``DIR/study.csv`` (one row per run), ``DIR/study_convergence.csv`` and
-``DIR/study_provenance.json``.  It is resumable: runs already in ``DIR/study.csv`` are
-skipped, and both CSV files are rewritten atomically after every finished run::
-
-    python -m tsompc study --out book/data --seeds 30 --jobs 2
-
-``--orientation mirrored`` runs the same study with every search box mirrored (the optimizer
-proposes ``y``, the design ``lb + ub - y`` is simulated; see :mod:`tsompc.study`) into
-``DIR/study_mirrored.csv``, ``DIR/study_mirrored_convergence.csv`` and
-``DIR/study_mirrored_provenance.json``, next to the plain files and as resumable::
-
-    python -m tsompc study --out book/data --seeds 30 --jobs 2 --orientation mirrored
-
-``--orientation log`` searches log10 of every parameter (R1, R2 from ``tsompc.study.R_MIN`` = 1e-6,
-the paper's bound 0 having no logarithm) into ``DIR/study_log*.csv`` and ``DIR/study_log_provenance.json``.
-
-``--budget`` must not exceed the schedule ``n_agents x n_iter``.  The provenance record is
-written after every invocation, also an interrupted one (Ctrl-C), and states what the files
-hold: its ``optimizers``, ``controllers`` and ``seeds`` are those of the stored runs, not of
-the last command line, which is kept in the session's ``command``.
-
-``validate`` runs the benchmark validation of the optimizers that the chapter "Transient search
-optimization" reads (:func:`tsompc.optim.validation.run_validation`: the 8 optimizers x 5 functions
-from ``--seeds`` seeds, CMA-ES from 3; the shifted-minimum runs; the authors' sequential loops of
-HHO and MO) and writes ``DIR/optim_validation.csv`` (one row per run),
-``DIR/optim_validation_history.csv`` (best-so-far values of the unshifted runs every 5th iteration)
-and ``DIR/optim_validation_provenance.json``, each atomically::
-
-    python -m tsompc validate --out book/data --jobs 2
+Every long command takes ``--jobs N`` (-1: all cores or workers), ``--backend loky|threading|dask``
+and ``--scheduler ADDRESS`` (a running dask scheduler).  Bad options exit with status 2 and one line
+naming the option, before anything runs.  ``--version`` prints the version from git and the commit.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
+from ._version import git_commit
+
 __all__ = ["main", "write_results", "provenance", "git_commit"]
-
-
-def git_commit(path: Path | None = None) -> dict:
-    """``{"commit": sha or None, "dirty": bool or None}`` of the git checkout holding ``path``.
-
-    Read-only (``git rev-parse`` and ``git status --porcelain``, untracked files
-    included: a tree with an untracked module is dirty); None when git or a checkout
-    is not available.
-    """
-    where = Path(__file__).resolve().parent if path is None else Path(path)
-    try:
-        sha = subprocess.run(["git", "-C", str(where), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=10, check=True).stdout.strip()
-        status = subprocess.run(["git", "-C", str(where), "status", "--porcelain", "--untracked-files=normal"],
-                                capture_output=True, text=True, timeout=10, check=True).stdout
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
-    return {"commit": sha or None, "dirty": bool(status.strip())}
 
 
 def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", elapsed=None, git=None,
@@ -85,7 +43,8 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
     :func:`write_results` adds each file's SHA-256.
     """
     from . import __version__
-    from .experiments import CONTROLLERS, config_id, trial_seed
+    from .paper import TABLE1_CONTROLLERS as CONTROLLERS
+    from .protocol import config_id, trial_seed
     from .reproducibility import platform_record
     from .runner import installed_distributions
 
@@ -318,7 +277,8 @@ def main(argv=None) -> int:
 
 
 def _reproduce(args, argv) -> int:
-    from .experiments import Protocol, reproduce
+    from .protocol import Protocol
+    from .reproduce import reproduce
     from .runner import prepare_out
 
     changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
@@ -368,7 +328,7 @@ def _fair(args, argv) -> int:
 def _study(args, argv) -> int:
     if args.space == "fair":
         return _fair(args, argv)
-    from .experiments import Protocol
+    from .protocol import Protocol
     from .study import run_study, study_files
 
     changes = {k: v for k, v in (("n_agents", args.n_agents), ("n_iter", args.n_iter), ("root_seed", args.seed))

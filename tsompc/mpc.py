@@ -45,7 +45,7 @@ from ._validation import bounded_positive, finite_array, positive_int, sample_ti
 from .arm import TORQUE_LIMIT, TwoLinkArm
 from .lpv import DISCRETIZATIONS, discretize, lpv_matrices
 
-__all__ = ["paper_weights", "READINGS", "MPCSolverError", "MPCNumericalError", "CvxpyMPC", "mpc_design",
+__all__ = ["paper_weights", "WEIGHT_READINGS", "MPCSolverError", "MPCNumericalError", "CvxpyMPC", "mpc_design",
            "MAX_HORIZON", "MAX_WEIGHT"]
 
 #: Longest prediction horizon ``Hp`` (samples): the condensed engine holds ``Gamma``
@@ -57,7 +57,7 @@ MAX_HORIZON = 1000
 MAX_WEIGHT = 1e12
 
 #: Readings accepted by :func:`paper_weights`.
-READINGS = ("as-printed", "swapped")
+WEIGHT_READINGS = ("as-printed", "swapped")
 
 #: Clarabel settings of the reference: tolerances far below the defaults (1e-8), so that
 #: the reference is accurate enough to check the fast engine at 1e-6 relative, and no
@@ -114,8 +114,8 @@ def paper_weights(Q1, Q2, R1, R2, *, reading: str) -> tuple[np.ndarray, np.ndarr
     >>> Q.tolist(), R.tolist()
     ([50.0, 50.0, 0.101, 0.101], [0.0, 0.0])
     """
-    if reading not in READINGS:
-        raise ValueError(f"reading must be one of {READINGS}; got {reading!r}")
+    if reading not in WEIGHT_READINGS:
+        raise ValueError(f"reading must be one of {WEIGHT_READINGS}; got {reading!r}")
     vals = np.broadcast_arrays(*(finite_array(n, v) for n, v in
                                  (("Q1", Q1), ("Q2", Q2), ("R1", R1), ("R2", R2))))
     for name, v in zip(("Q1", "Q2", "R1", "R2"), vals):
