@@ -155,3 +155,82 @@ def test_step_figure_axes_follow_large_overshoot_and_flag_responses_off_the_plot
     fig = draw_step(dataclasses.replace(res, response=wild))
     lo, hi = fig.axes[0].get_ylim()
     assert hi == YLIM_MAX[1] and lo >= YLIM_MAX[0] and "leaves the plot" in fig._suptitle.get_text()
+
+
+def _png_pixels(png: bytes):
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+
+def _fresh_pixels(result, dpi: int):
+    """A fresh :func:`draw_step` of ``result`` rendered in full at ``dpi`` (no cached background)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = draw_step(result)
+    fig.set_dpi(dpi)
+    FigureCanvasAgg(fig).draw()
+    return fig, np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+
+
+def _assert_explorer_shows_fresh_draw_step(box, dpi: int = 80):
+    """The explorer's PNG is the picture of a fresh draw_step of its design: the same axis limits,
+    the same plotted data, and the same pixels up to the blitting order (the curves are drawn
+    after the spines; a few pixels where they cross)."""
+    result = box.result
+    fresh = explore(result.kind, result.params)
+    fig, pixels = _fresh_pixels(fresh, dpi)
+    for ax_box, ax_fresh, j in zip(box.figure.axes, fig.axes, range(2)):
+        assert ax_box.get_xlim() == ax_fresh.get_xlim() and ax_box.get_ylim() == ax_fresh.get_ylim()
+        np.testing.assert_allclose(ax_box.lines[-2].get_ydata(), fresh.response.q[0, :, j], rtol=1e-9, atol=1e-12)
+    shown = _png_pixels(box.children[2].value)
+    assert shown.shape == pixels.shape
+    off = np.abs(shown - pixels).max(axis=2) > 64
+    # a stale background (ticks, band and set point of other limits) differs in about 1 % of the pixels
+    assert off.mean() < 1e-3, f"{result.kind} {result.params}: {off.mean():.2%} of the pixels differ from draw_step"
+
+
+@pytest.mark.parametrize("kind, moves", [
+    # from Table 1's TSO-CTC: a lightly damped design (overshoot ~100 %), the least damped of the
+    # sliders, a slow one (no rise in 5 s), and back to the default limits
+    ("ctc", [{"kp1": 50.0, "kd1": 0.5, "kp2": 50.0, "kd2": 0.5}, {"kd1": 0.1, "kd2": 0.1},
+             {"kp1": 0.1, "kd1": 0.1, "kp2": 0.1, "kd2": 0.1}, {"kp1": 48.98, "kd1": 11.12, "kp2": 48.98, "kd2": 11.16}]),
+    # from Table 1's TSO-MPC: heavy input weights make the response dip below 0 first, then crawl
+    ("mpc", [{"zero_r": False, "R1": 50.0, "R2": 50.0}, {"zero_r": True}, {"Q2": 1.0}]),
+])
+def test_explorer_image_matches_a_fresh_draw_step_when_the_y_range_changes(kind, moves):
+    box = ctc_explorer() if kind == "ctc" else mpc_explorer()
+    _assert_explorer_shows_fresh_draw_step(box)
+    limits = {box.figure.axes[0].get_ylim()}
+    for move in moves:
+        for name, value in move.items():
+            if name == "zero_r":
+                box.zero_r.value = value
+            else:
+                box.sliders[name].value = value
+        _assert_explorer_shows_fresh_draw_step(box)
+        limits.add(box.figure.axes[0].get_ylim())
+    assert len(limits) >= 2                                           # the moves did change the y-range
+
+
+@pytest.mark.parametrize("params", [(100.0, 0.01, 100.0, 0.01),         # outside the sliders: peaks near 2.6
+                                    (1000.0, 0.01, 1000.0, 0.01)])      # diverges, leaves the widest range
+def test_explorer_image_matches_draw_step_for_designs_beyond_the_sliders(params):
+    box = ctc_explorer(params=params)
+    assert box.result.params == params
+    _assert_explorer_shows_fresh_draw_step(box)
+    if params[0] > 100:
+        assert "leaves the plot" in box.figure._suptitle.get_text()
+    box.sliders["kd1"].value = 10.0                                  # joint 1 damped, joint 2 as before
+    assert box.result.params == (params[0], pytest.approx(10.0), params[2], params[3])
+    _assert_explorer_shows_fresh_draw_step(box)
+
+
+def test_explorer_table_rounds_as_the_static_table():
+    box = mpc_explorer()
+    html = box.children[3].value
+    assert "e-1" not in html and "e-0" not in html                   # no 9.359e-13 for a zero error
+    assert html.startswith(box.result.metrics.round(4).to_html())
+    assert f"<b>{round(box.result.fod, 4)}</b>" in html

@@ -275,17 +275,23 @@ def step_figure(kind: str, params=None, protocol: Protocol | None = None, window
 
 
 def _summary_html(result: Exploration) -> str:
-    fod_text = "inf (diverged or never settles)" if not math.isfinite(result.fod) else f"{result.fod:.4f}"
-    table = result.metrics.to_html(na_rep="-", float_format=lambda v: f"{v:.4g}")
+    """The widget's table: the metrics as the chapters print them (``result.metrics.round(4)``, so a
+    steady-state error of 1e-13 reads 0, as in the static table), and the FoD to four decimals."""
+    fod_text = "inf (diverged or never settles)" if not math.isfinite(result.fod) else f"{round(result.fod, 4)}"
+    table = result.metrics.round(4).to_html()
     return f"{table}<p>FoD (Eq 9, both joints): <b>{fod_text}</b></p>"
 
 
 class _Renderer:
     """PNGs of :func:`draw_step` figures for the widgets, redrawing only what a slider changes.
 
-    The axes, ticks, band and set point do not depend on the design (fixed limits), so
-    they are rendered once and kept as a background; each update restores it and draws
-    the two responses, the settling lines and the title on top (Agg blitting).
+    The axes, ticks, band and set point depend on the design only through the axis limits
+    :func:`draw_step` chooses (the y-range follows the response), so they are rendered
+    into a background that is kept while the limits stay the same and rendered again
+    whenever they change; each update restores it and draws the two responses, the
+    settling lines and the title on top (Agg blitting).  The PNG therefore shows what a
+    fresh :func:`draw_step` of the same design shows (``tests/test_explore.py`` compares
+    them).
     """
 
     def __init__(self, window: float, dpi: int):
@@ -297,6 +303,7 @@ class _Renderer:
         self.fig.subplots(1, 2, sharey=True)
         self.window = window
         self.background = None
+        self.limits = None                   # the axis limits the background was rendered with
 
     def png(self, result: Exploration) -> bytes:
         from PIL import Image
@@ -305,11 +312,13 @@ class _Renderer:
         draw_step(result, self.window, fig)
         a = fig._tsompc_step
         moving = [*a["lines"], *a["settle"], a["title"]]
-        if self.background is None:
+        limits = tuple((ax.get_xlim(), ax.get_ylim()) for ax in fig.axes[:2])
+        if self.background is None or limits != self.limits:
             for artist in moving:
                 artist.set_visible(False)
             canvas.draw()
             self.background = canvas.copy_from_bbox(fig.bbox)
+            self.limits = limits
             for artist in moving:
                 artist.set_visible(True)
         canvas.restore_region(self.background)
@@ -415,6 +424,7 @@ def _explorer(kind: str, params, protocol: Protocol | None, window: float, dpi: 
     box.sliders = dict(zip(names, sliders))
     box.zero_r = zero
     box.update = update
+    box.figure = renderer.fig                # the figure behind the PNG (its axes, limits and lines)
     update()
     return box
 
@@ -442,8 +452,9 @@ def mpc_explorer(params=None, protocol: Protocol | None = None, window: float = 
     -------
     ipywidgets.VBox
         With extra attributes ``sliders`` (name -> slider), ``zero_r`` (the check box),
-        ``update()`` (re-simulate and redraw now; returns the :class:`Exploration`) and
-        ``result`` (the last :class:`Exploration`).
+        ``update()`` (re-simulate and redraw now; returns the :class:`Exploration`),
+        ``result`` (the last :class:`Exploration`) and ``figure`` (the Matplotlib figure
+        the PNG is rendered from, as :func:`draw_step` draws ``result``).
     """
     return _explorer("mpc", params, protocol, window, dpi)
 
@@ -458,6 +469,6 @@ def ctc_explorer(params=None, protocol: Protocol | None = None, window: float = 
     Returns
     -------
     ipywidgets.VBox
-        With the attributes ``sliders``, ``update()`` and ``result`` (``zero_r`` is None).
+        With the attributes ``sliders``, ``update()``, ``result`` and ``figure`` (``zero_r`` is None).
     """
     return _explorer("ctc", params, protocol, window, dpi)
