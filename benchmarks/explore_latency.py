@@ -13,7 +13,8 @@ For each explorer this prints the median and the largest wall time of a move ove
 * ``move_ms``     -- the whole callback: simulate, redraw, PNG, table (what the reader waits for);
 
 and, last, one JSON line with these numbers.  The kernel-to-browser round trip of the
-widget message (a ~20 kB PNG) is not included.
+widget messages (a ~20 kB PNG and the table) is not included: ``tests/test_jupyterlab.py``
+measures a move in JupyterLab from the input event to the new image and table in the page.
 """
 
 from __future__ import annotations
