@@ -30,6 +30,7 @@ cache is warm (the first Run All after a fresh clone compiles it, see the README
 from __future__ import annotations
 
 import base64
+import hashlib
 import io
 import json
 import os
@@ -119,6 +120,7 @@ def lab():
     jupyter = Path(sys.executable).with_name("jupyter")
     if not jupyter.is_file():
         pytest.fail("jupyter is not installed: pip install -r environment.txt", pytrace=False)
+    hashes = {name: hashlib.sha256((ROOT / "book" / name).read_bytes()).hexdigest() for name in MOVES}
     with tempfile.TemporaryDirectory(prefix="tsompc-lab-") as tmp:
         tmp = Path(tmp)
         root = tmp / "book"
@@ -159,7 +161,8 @@ def lab():
                     pytest.fail(f"JupyterLab did not start (exit {server.poll()}):\n{log.read()[-3000:]}",
                                 pytrace=False)
                 time.sleep(0.3)
-            yield {"url": url, "token": token, "root": root, "chromium": chromium, "pid": server.pid}
+            yield {"url": url, "token": token, "root": root, "chromium": chromium, "pid": server.pid,
+                   "hashes": hashes}
         finally:
             _stop([server.pid, *_descendants(server.pid)])      # the server, then the kernels it started
             log.close()
@@ -358,9 +361,6 @@ def test_chapter_runs_renders_myst_and_its_slider_redraws_the_truth(lab, page, n
     page.evaluate("async () => { const p = window._tsompcPanel; await p.sessionContext.shutdown(); p.dispose(); }")
 
 
-def test_committed_notebooks_untouched():
-    """The run above worked on copies: git sees no change to the chapters it opened."""
-    done = subprocess.run(["git", "status", "--porcelain", "--", *(f"book/{n}" for n in MOVES)],
-                          cwd=ROOT, capture_output=True, text=True, check=False)
-    if done.returncode == 0:
-        assert done.stdout == "", done.stdout
+def test_committed_notebooks_untouched(lab):
+    """The run above worked on copies: the chapters in book/ are byte for byte as before the server started."""
+    assert {name: hashlib.sha256((ROOT / "book" / name).read_bytes()).hexdigest() for name in MOVES} == lab["hashes"]
