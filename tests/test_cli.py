@@ -120,7 +120,7 @@ def test_git_commit_counts_untracked_files_as_dirty(monkeypatch, status, dirty):
         out = "abc123\n" if "rev-parse" in cmd else status
         return subprocess.CompletedProcess(cmd, 0, stdout=out, stderr="")
 
-    monkeypatch.setattr("tsompc.cli.subprocess.run", fake_run)
+    monkeypatch.setattr("tsompc._version.subprocess.run", fake_run)
     assert git_commit() == {"commit": "abc123", "dirty": dirty}
     status_cmd = next(c for c in calls if "status" in c)
     assert "--untracked-files=no" not in status_cmd and "--porcelain" in status_cmd

@@ -315,7 +315,8 @@ def _cell_text(html: str) -> list[str]:
 
 @pytest.mark.parametrize("notebook", list(MOVES))
 def test_chapter_runs_renders_myst_and_its_slider_redraws_the_truth(lab, page, notebook):
-    from tsompc.explore import PARAMETERS, default_params, explore
+    from tsompc.explore import default_params, explore
+    from tsompc.protocol import KIND_PARAMETERS as PARAMETERS
 
     kind, name, values = MOVES[notebook]
     page.errors.clear()

@@ -61,7 +61,8 @@ def test_cells_depend_on_the_inertia_scale_only_and_are_never_nan():
                 assert g.loc[a, col] == pytest.approx(g.loc[b, col], rel=1e-9, abs=1e-12), (name, a, b, col)
         assert g.loc[0, "fod"] != g.loc[5, "fod"]
     mpc = df[df["controller"] == "TSO-MPC"].reset_index(drop=True)
-    assert mpc.loc[2, "step_status"] == "diverged" and mpc.loc[2, "fourier_status"] == "diverged"
+    # the arm runs away at once; the step loop stops on a failed QP solve, the Fourier loop diverges
+    assert mpc.loc[2, "step_status"] == "failed" and mpc.loc[2, "fourier_status"] == "diverged"
     assert np.isinf(mpc.loc[2, ["fod", "ts_link1", "os_link1", "ess_link2", "rms_link1"]].astype(float)).all()
     assert mpc.loc[0, "step_status"] == "settled" and np.isfinite(mpc.loc[0, "fod"])
     with pytest.raises(ValueError, match=r"cells must be a non-empty \(n, 2\) array"):
@@ -82,8 +83,9 @@ def test_single_parameter_cells_equal_the_one_dimensional_scan():
     cells = np.array([[0.0, e] for e in errors] + [[e, 0.0] for e in errors])
     df = robustness_cells(DESIGNS, SHORT, cells, controllers=["TSO-MPC"])
     assert (df["step_status"] == "diverged").tolist() == scan["diverged"].tolist()
+    assert (df["step_status"] == "failed").tolist() == scan["failed"].tolist() and scan["failed"].any()
     np.testing.assert_array_equal(df["fod"], scan["fod"])
-    live = ~scan["diverged"].to_numpy()
+    live = ~(scan["diverged"] | scan["failed"]).to_numpy()
     for col in ("ts_link1", "ts_link2", "os_link1", "os_link2", "ess_link1", "ess_link2"):
         np.testing.assert_array_equal(df[col].to_numpy()[live], scan[col].fillna(np.inf).to_numpy()[live], err_msg=col)
 

@@ -86,7 +86,7 @@ def test_inf_quantile_is_numpys_on_finite_data(v, q):
 # --------------------------------------------------------------------------------------
 
 @given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=25))
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=20, deadline=None)          # statsmodels takes about 40 ms a call
 def test_holm_is_statsmodels_holm(p):
     ours = holm(p)
     reject, theirs, _, _ = multitest.multipletests(p, alpha=0.05, method="holm")
