@@ -26,6 +26,10 @@ sphinx:
     nb_merge_streams: true
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_copyright: false
+    # book/_static/tsompc.css: tables scroll in their own box, numbers do not wrap, code wraps in the
+    # column (tests/test_browser.py checks that nothing sticks out of the main column)
+    html_static_path: [book/_static]
+    html_css_files: [tsompc.css]
     # Figure and equation numbering (readers): figure numbers are this book's own, through the book, and
     # written "Plot N" so that they cannot be taken for the paper's figure numbers; every caption
     # says which figure of the paper it reproduces, or that it is not in the paper.

@@ -1,4 +1,15 @@
-"""Tables and figures of the robustness surfaces of :mod:`tsompc.robustness` (chapter 14).
+"""The book's figure style and reader-facing tables; the robustness surfaces of chapter 14.
+
+    use_book_style()                                       # once per notebook, after importing pyplot
+    fig, axes = plt.subplots(1, 2, figsize=book_figsize(ncols=2))
+    show_table(df, formats={"fod": "{:.3g}"}, names={"fod": "FoD"})   # a table for readers
+
+The figure rule (:func:`use_book_style`): at most :data:`FIGURE_WIDTH` in wide at
+:data:`FIGURE_DPI` dpi, every font at least :data:`FONT_PT` pt, at most
+:data:`MAX_PANELS_PER_ROW` panels a row, so that the figure is shown unscaled in the
+book's main column at 1280 px and its text is at least the body text's size.
+
+Robustness surfaces (chapter 14):
 
     surf = surfaces(designs, protocol)
     status_table(surf, "TSO-MPC", "fod", step=2)           # the FoD, cells without one named by their status
@@ -12,6 +23,12 @@ status, the heatmap shades it grey (light: unsettled, dark: diverged).
 
 from __future__ import annotations
 
+import hashlib
+import html as _html
+import math
+from collections.abc import Callable, Mapping
+
+import matplotlib as mpl
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -19,7 +36,234 @@ import pandas as pd
 from ._validation import positive_int
 from .robustness import ROBUSTNESS_CONTROLLERS, _controllers, inertia_scale, surface_matrix
 
-__all__ = ["STATUS_SHADES", "status_table", "surface_heatmaps"]
+__all__ = ["BOOK_STYLE", "BODY_FONT_PX", "COLUMN_PX", "FIGURE_DPI", "FIGURE_WIDTH", "FONT_PT", "MAX_PANELS_PER_ROW",
+           "Table", "book_figsize", "rendered_font_px", "show_table", "use_book_style",
+           "STATUS_SHADES", "status_table", "surface_heatmaps"]
+
+# --- the book's figure style ---------------------------------------------------------------------------------
+# Measured in the built book (jupyter-book 1.0.4, sphinx-book-theme 1.3.0) in headless Chromium at a
+# 1280 x 900 viewport: the main column (article.bd-article) is 752 px wide with 32 px padding each side,
+# 688 px of content; an image in a cell output gets 672 px (the output's own 8 px padding each side), a
+# wider image is scaled down to 672 px.  The body text (article p) is 16 px.
+
+#: Width in CSS px an image in a cell output is shown at, at most, in the book at 1280 px.
+COLUMN_PX = 672
+#: Font size of the book's body text in CSS px.
+BODY_FONT_PX = 16
+#: Resolution of the book's figures (the inline backend's PNG, 1 image px = 1 CSS px when unscaled).
+FIGURE_DPI = 100
+#: Widest figure in inches: 650 px at FIGURE_DPI, shown unscaled, 22 px to spare for ``bbox_inches="tight"``.
+FIGURE_WIDTH = 6.5
+#: Smallest font in pt: 12 pt at 100 dpi is 16.7 px, at least BODY_FONT_PX (11.52 pt is the bound).
+FONT_PT = 12
+#: Panels side by side in one figure row at FIGURE_WIDTH and FONT_PT (about 3.1 in, 310 px each); more go in rows.
+MAX_PANELS_PER_ROW = 2
+
+#: The book's matplotlib rcParams (see :func:`use_book_style`).
+BOOK_STYLE = {
+    "figure.figsize": (FIGURE_WIDTH, 3.0),
+    "figure.dpi": FIGURE_DPI,
+    "savefig.dpi": FIGURE_DPI,
+    "savefig.pad_inches": 0.05,
+    "figure.constrained_layout.use": True,
+    "font.size": FONT_PT,
+    "axes.titlesize": FONT_PT,
+    "axes.labelsize": FONT_PT,
+    "xtick.labelsize": FONT_PT,
+    "ytick.labelsize": FONT_PT,
+    "legend.fontsize": FONT_PT,
+    "legend.title_fontsize": FONT_PT,
+    "figure.titlesize": FONT_PT + 1,
+    "figure.labelsize": FONT_PT,
+    "legend.frameon": False,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "lines.linewidth": 1.6,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+}
+
+
+def rendered_font_px(font_pt: float, width_in: float, dpi: float = FIGURE_DPI, column_px: float = COLUMN_PX) -> float:
+    """Height in CSS px of a ``font_pt`` font in a figure ``width_in`` wide saved at ``dpi``, shown in the column.
+
+    The PNG is ``width_in * dpi`` px wide and a font is ``font_pt * dpi / 72`` px high in it; the book shows
+    the image at its own size, or scaled down to ``column_px`` when it is wider::
+
+        px = font_pt * dpi / 72 * min(1, column_px / (width_in * dpi))
+
+    So a figure wider than the column shrinks its text whatever its dpi (11 in at 100 dpi, 10 pt: 8.5 px).
+    """
+    for name, v in (("font_pt", font_pt), ("width_in", width_in), ("dpi", dpi), ("column_px", column_px)):
+        if not (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+                and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a finite number > 0; got {v!r}")
+    return font_pt * dpi / 72 * min(1.0, column_px / (width_in * dpi))
+
+
+def use_book_style() -> None:
+    """Apply :data:`BOOK_STYLE` to matplotlib's rcParams (call it once a notebook, after importing pyplot).
+
+    The rule, for a figure readable in the book at 1280 px (numbers measured in the built book):
+
+    - the main column shows an output image at most ``COLUMN_PX`` = 672 CSS px wide, the body text is
+      ``BODY_FONT_PX`` = 16 px;
+    - figure width <= ``FIGURE_WIDTH`` = 6.5 in at ``FIGURE_DPI`` = 100 dpi (650 px): shown unscaled;
+    - every font >= ``FONT_PT`` = 12 pt (16.7 px at 100 dpi; the bound is 16 * 72 / 100 = 11.52 pt), ticks,
+      legends and colour-bar labels included; a wider figure needs ``font_pt >= 16 * 72 * width_in / 672``
+      (:func:`rendered_font_px`), e.g. 18.9 pt at 11 in;
+    - at most ``MAX_PANELS_PER_ROW`` = 2 panels a row (about 3.1 in each); three or more panels go in
+      rows (:func:`book_figsize`), e.g. five panels as 3 rows of 2.
+
+    Constrained layout is on, so that ``bbox_inches="tight"`` (the inline backend's default) keeps the
+    saved image close to the figure size.
+    """
+    mpl.rcParams.update(BOOK_STYLE)
+
+
+def book_figsize(ncols: int = 1, nrows: int = 1, row_height: float = 2.6) -> tuple[float, float]:
+    """``figsize`` of a book figure of ``nrows`` x ``ncols`` panels: :data:`FIGURE_WIDTH` wide, ``row_height`` a row.
+
+    Raises ``ValueError`` for more than :data:`MAX_PANELS_PER_ROW` columns (their text would not fit).
+    """
+    ncols = positive_int("ncols", ncols)
+    nrows = positive_int("nrows", nrows)
+    if ncols > MAX_PANELS_PER_ROW:
+        raise ValueError(f"ncols must be at most {MAX_PANELS_PER_ROW} (MAX_PANELS_PER_ROW) for fonts of {FONT_PT} pt "
+                         f"in {FIGURE_WIDTH} in; got {ncols}: put the panels in rows")
+    if not (isinstance(row_height, (int, float)) and not isinstance(row_height, bool) and 0.5 <= row_height <= 6):
+        raise ValueError(f"row_height must be a number in [0.5, 6] (inches); got {row_height!r}")
+    return (FIGURE_WIDTH, round(nrows * row_height, 3))
+
+
+# --- reader-facing tables ------------------------------------------------------------------------------------
+
+class Table:
+    """A table for readers (see :func:`show_table`): HTML in the book, aligned text elsewhere.
+
+    ``styler`` is the pandas Styler, ``text`` the formatted cells as a frame of strings (reader-facing
+    column names), what a test or an assertion cell can compare.
+    """
+
+    def __init__(self, styler, text: pd.DataFrame):
+        self.styler = styler
+        self.text = text
+
+    def _repr_html_(self) -> str:
+        return self.styler.to_html()
+
+    def __repr__(self) -> str:
+        return self.text.to_string(index=False)
+
+
+def _missing(v) -> bool:
+    return v is None or v is pd.NA or v is pd.NaT or (isinstance(v, (float, np.floating)) and math.isnan(v))
+
+
+def _infinite(v) -> bool:
+    return isinstance(v, (float, np.floating)) and math.isinf(v)
+
+
+def _default_format(v) -> str:
+    if _missing(v):
+        return "–"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return f"{int(v):,}".replace(",", "\u2009")
+    if isinstance(v, (float, np.floating)):
+        if math.isinf(v):
+            return "∞" if v > 0 else "−∞"
+        if v != 0 and not (1e-3 <= abs(v) < 1e6):
+            m, e = f"{v:.3e}".split("e")
+            return f"{m}×10{_superscript(int(e))}"
+        return f"{v:.4g}"
+    return str(v)
+
+
+_SUP = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _superscript(n: int) -> str:
+    return str(n).translate(_SUP)
+
+
+def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None = None,
+               names: Mapping[str, str] | None = None, columns=None, index: bool = False,
+               wrap=None, caption: str | None = None) -> Table:
+    """``frame`` as a table for readers: formatted numbers, reader-facing column names, one header row.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The data, with the code's column names.
+    formats : mapping, optional
+        Column (code name) -> a format string (``"{:.3f}"``) or a callable returning a string.  Other
+        columns: integers with thin-space thousands, floats to 4 significant digits, very small or large
+        ones as ``1.234×10⁻⁵`` (never e-notation), NaN as "–", inf as "∞", booleans as yes/no.
+    names : mapping, optional
+        Column (code name) -> the name shown; other columns keep theirs.
+    columns : sequence, optional
+        The columns to show, in this order (default all).
+    index : bool, optional
+        Show the index as the first column (default False: hidden).  A named index becomes a column,
+        never a second header row.
+    wrap : sequence, optional
+        Text columns (code names) that wrap inside a bounded width (CSS class ``tsompc-wrap``); every other
+        cell stays on one line (``white-space: nowrap``, see ``book/_static/tsompc.css``), numeric columns
+        right-aligned (class ``tsompc-num``).  Default: the columns of strings whose longest value exceeds
+        30 characters.
+    caption : str, optional
+        A caption above the table.
+
+    Returns
+    -------
+    Table
+        ``_repr_html_`` for the book (the table carries the classes ``dataframe tsompc-table`` and a
+        uuid derived from its content, so that re-executing the notebook gives the same HTML), ``text``
+        the formatted frame of strings.
+    """
+    if not isinstance(frame, pd.DataFrame):
+        raise ValueError(f"frame must be a pandas DataFrame; got {type(frame).__name__}")
+    df = frame.reset_index() if index else frame
+    if columns is not None:
+        missing = [c for c in columns if c not in df.columns]
+        if missing:
+            raise ValueError(f"columns must be columns of frame; missing {missing}")
+        df = df[list(columns)]
+    formats = dict(formats or {})
+    names = dict(names or {})
+    for what, m in (("formats", formats), ("names", names)):
+        unknown = [c for c in m if c not in df.columns]
+        if unknown:
+            raise ValueError(f"{what} names columns not in the table: {unknown}")
+    if wrap is None:
+        wrap = [c for c in df.columns if df[c].dtype == object
+                and df[c].map(lambda v: len(str(v))).max(initial=0) > 30]
+    cells = {}
+    for c in df.columns:
+        f = formats.get(c)
+        fn = _default_format if f is None else (f.format if isinstance(f, str) else f)
+        cells[names.get(c, c)] = [_default_format(v) if _missing(v) or _infinite(v) else fn(v) for v in df[c]]
+    text = pd.DataFrame(cells, columns=[names.get(c, c) for c in df.columns])
+    text.columns = [str(c) for c in text.columns]
+    text.columns.name = None
+    digest = hashlib.sha1((text.to_csv(index=False) + (caption or "")).encode("utf-8")).hexdigest()[:10]
+    styler = text.style.hide(axis="index").set_uuid(f"tsompc{digest}").set_table_attributes(
+        'class="dataframe tsompc-table"')
+    classes = pd.DataFrame("", index=text.index, columns=text.columns)
+    for c in df.columns:
+        if c in wrap:
+            classes[str(names.get(c, c))] = "tsompc-wrap"
+        elif pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]):
+            classes[str(names.get(c, c))] = "tsompc-num"
+    styler = styler.set_td_classes(classes)
+    if caption:
+        styler = styler.set_caption(_html.escape(caption))
+    return Table(styler, text)
+
+
+# --- the robustness surfaces ---------------------------------------------------------------------------------
 
 #: Grey level (0 black, 1 white) of the cells of each status without a value in :func:`surface_heatmaps`.
 STATUS_SHADES = {"unsettled": 0.75, "diverged": 0.35, "failed": 0.55}
