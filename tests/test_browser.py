@@ -17,6 +17,27 @@ headless Chromium driven by Playwright.  A page fails on
   ``\\[``, ``\\begin{``) in the page's text outside math and code, such as a
   bibliography entry whose ``$^t$`` no tool converts.
 
+Four layout detectors (issue 12) report what a reader should not see; each finding is a
+``(detector, key)`` pair, the key naming the section and the element (for ``assert``, the line):
+
+- ``wide``: an element of the main column (``article.bd-article``) that sticks out of the
+  column's content box, or whose content is wider than its box (``scrollWidth > clientWidth``,
+  overflow visible or hidden: spilled or clipped), unless it sits in a scroll box made for it
+  (an ancestor inside the article with ``overflow-x: auto`` or ``scroll``; ``book/_static/tsompc.css``
+  makes every cell's HTML output one).  Inline math is exempt from the box test (MathJax's glyphs
+  overhang the theme's overflow-hidden ``span.math`` by a few px), not from the column test;
+- ``caption``: an ``<img>`` of a cell output, or a ``<figure>``, without a non-empty ``<figcaption>``;
+- ``assert``: a visible line of code (``<pre>``) holding an ``assert`` statement; code collapsed by
+  ``hide-input`` or removed by ``remove-input``/``remove-cell`` is not visible;
+- ``small``: visible text whose computed font size is below 11 px, anywhere on the page.
+
+Today's chapters break them: ``tests/browser_known_violations.json`` lists, per page, detector and
+key, how many findings are known.  A page fails on a finding beyond its list, and on an entry that no
+longer occurs (a fixed page must delete its entry: the list only shrinks and stays exact).
+``TSOMPC_BROWSER_RECORD=shrink pytest tests/test_browser.py`` rewrites the list with the findings
+fixed removed (new findings still fail); ``TSOMPC_BROWSER_RECORD=all`` records every finding, for a
+new detector only.
+
 A full-page screenshot of each page goes to ``_build/browser/NN_page.png`` (NN the
 reading order), CI's artifact.  The book is always built afresh rather than reusing
 ``_build/html``: CI runs ``pytest`` before its own book build, and a build left over
@@ -30,8 +51,10 @@ it the tests fail, they do not skip.
 from __future__ import annotations
 
 import base64
+import collections
 import functools
 import http.server
+import json
 import os
 import re
 import shutil
@@ -52,6 +75,9 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
          "--disable-dev-shm-usage"]
 VIEWPORT = {"width": 1280, "height": 900}
 TIMEOUT_MS = 30_000
+KNOWN = Path(__file__).with_name("browser_known_violations.json")
+DETECTORS = ("wide", "caption", "assert", "small")
+RECORD = os.environ.get("TSOMPC_BROWSER_RECORD", "")
 
 
 def _pages() -> list[tuple[str, str]]:
@@ -205,6 +231,83 @@ _IMAGE_REPORT = """async () => {
 }"""
 
 
+# The layout detectors (see the module docstring); run after MathJax and the images are done.
+_LAYOUT_REPORT = r"""() => {
+  const out = [];
+  const article = document.querySelector("article.bd-article") || document.querySelector("main") || document.body;
+  const acs = getComputedStyle(article);
+  const ar = article.getBoundingClientRect();
+  const colLeft = ar.left + parseFloat(acs.paddingLeft), colRight = ar.right - parseFloat(acs.paddingRight);
+  const visible = el => el.checkVisibility({checkOpacity: true, checkVisibilityCSS: true, contentVisibilityAuto: true});
+  const section = el => { const s = el.closest("section[id]"); return s ? "#" + s.id : "(top)"; };
+  const describe = el => el.tagName.toLowerCase() + Array.from(el.classList).filter(c => !/^(docutils|container|notranslate|align-default|T_|row\d|col\d|level\d)/.test(c)).slice(0, 3).map(c => "." + c).join("");
+  const scrolls = el => /^(auto|scroll)$/.test(getComputedStyle(el).overflowX);
+  // a scroll box made for its content: overflow-x auto/scroll, inside the article (not the page's own scrolling)
+  const inScrollBox = el => { for (let a = el.parentElement; a && a !== article; a = a.parentElement) if (scrolls(a)) return true; return false; };
+  // (a) wide, outside a scroll box: first the outermost elements that stick out of the column, then the
+  // innermost whose content is wider than their box (spilled or clipped) and that hold no finding yet
+  const reported = [];
+  const candidates = Array.from(article.querySelectorAll("*")).filter(el =>
+    !(el.closest("script, style, svg, mjx-container") && !el.matches("mjx-container")) && visible(el) && !inScrollBox(el));
+  for (const el of candidates) {
+    if (reported.some(r => r.contains(el))) continue;
+    const r = el.getBoundingClientRect();
+    if ((r.width > 0 || r.height > 0) && (r.right > colRight + 1 || r.left < colLeft - 1)) {
+      reported.push(el);
+      out.push({detector: "wide", key: `${section(el)} ${describe(el)}`, detail: `sticks out of the main column ` +
+                `(${Math.round(r.left - colLeft)}..${Math.round(r.right - colLeft)} px of ${Math.round(colRight - colLeft)})`});
+    }
+  }
+  for (const el of candidates.reverse()) {
+    // math is exempt from the box test: MathJax's glyphs overhang the theme's overflow-hidden inline math by a few px
+    if (el.closest(".math, mjx-container") || scrolls(el) || reported.some(r => el.contains(r) || r.contains(el))) continue;
+    const cs = getComputedStyle(el);
+    if (cs.display !== "inline" && el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 1) {
+      reported.push(el);
+      out.push({detector: "wide", key: `${section(el)} ${describe(el)}`,
+                detail: `content ${el.scrollWidth} px wide in a box of ${el.clientWidth} px (overflow-x ${cs.overflowX})`});
+    }
+  }
+  // (b) caption: an image of a cell output or a figure without a caption
+  for (const img of article.querySelectorAll("img")) {
+    if (!visible(img)) continue;
+    const fig = img.closest("figure");
+    const cap = fig && fig.querySelector("figcaption");
+    if (!(cap && cap.textContent.trim())) {
+      if (fig || img.closest(".cell_output, .output"))
+        out.push({detector: "caption", key: `${section(img)} ${fig ? "figure" + (fig.id ? "#" + fig.id : "") : "img"}`,
+                  detail: "figure without a caption"});
+    }
+  }
+  for (const fig of article.querySelectorAll("figure")) {
+    if (fig.querySelector("img")) continue;
+    const cap = fig.querySelector("figcaption");
+    if (visible(fig) && !(cap && cap.textContent.trim()))
+      out.push({detector: "caption", key: `${section(fig)} figure${fig.id ? "#" + fig.id : ""}`, detail: "figure without a caption"});
+  }
+  // (c) assert: a visible line of code that holds an assert statement
+  for (const pre of article.querySelectorAll("pre")) {
+    if (!visible(pre)) continue;
+    for (const line of pre.textContent.split("\n"))
+      if (/(^|[;:])\s*assert\s/.test(line)) out.push({detector: "assert", key: line.trim().slice(0, 100), detail: section(pre)});
+  }
+  // (d) small: visible text rendered below 11 px, anywhere on the page
+  const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT, {acceptNode: n =>
+    n.parentElement.closest("script, style, noscript, template, mjx-assistive-mml") || !n.textContent.trim() ?
+      NodeFilter.FILTER_REJECT : NodeFilter.FILTER_ACCEPT});
+  while (walker.nextNode()) {
+    const el = walker.currentNode.parentElement;
+    const size = parseFloat(getComputedStyle(el).fontSize);
+    if (size >= 11 || !visible(el)) continue;
+    const range = document.createRange(); range.selectNodeContents(walker.currentNode);
+    const rects = Array.from(range.getClientRects()).filter(r => r.width > 1 && r.height > 1);
+    if (rects.length === 0) continue;
+    out.push({detector: "small", key: `${section(el)} ${describe(el)}`, detail: `${size} px: ${walker.currentNode.textContent.trim().slice(0, 40)}`});
+  }
+  return out;
+}"""
+
+
 def _screenshot(page, path: Path) -> None:
     """Full-page PNG, by Chromium's DevTools call with its fast PNG encoder (about a third
     faster than Playwright's ``full_page=True`` on this book's long pages)."""
@@ -219,8 +322,10 @@ def _screenshot(page, path: Path) -> None:
     path.write_bytes(base64.b64decode(shot["data"]))
 
 
-def _visit(browser, base: str, path: str, screenshot: Path | None = None) -> list[str]:
-    """Open ``base + path`` and return its problems (see the module docstring); screenshot it."""
+def _visit(browser, base: str, path: str, screenshot: Path | None = None, layout: list | None = None) -> list[str]:
+    """Open ``base + path`` and return its problems (see the module docstring); screenshot it.
+
+    The layout findings (``{"detector", "key", "detail"}`` dicts) are appended to ``layout`` if given."""
     context, problems = browser
     problems.clear()
     page = context.new_page()
@@ -236,6 +341,8 @@ def _visit(browser, base: str, path: str, screenshot: Path | None = None) -> lis
             problems.append(f"HTTP {response and response.status}: {base + path}")
         problems += page.evaluate(_MATH_REPORT)["problems"]
         problems += [f"image did not load: {src}" for src in page.evaluate(_IMAGE_REPORT)]
+        if layout is not None:
+            layout += page.evaluate(_LAYOUT_REPORT)
         if path.startswith("search.html"):
             page.wait_for_selector("#search-results p.search-summary", timeout=TIMEOUT_MS)
             if page.locator("#search-results ul.search li").count() == 0:
@@ -249,11 +356,72 @@ def _visit(browser, base: str, path: str, screenshot: Path | None = None) -> lis
     return found
 
 
+def _load_known() -> dict:
+    """``{page: {detector: {key: count}}}`` of ``tests/browser_known_violations.json`` (empty if absent)."""
+    if not KNOWN.is_file():
+        return {}
+    return json.loads(KNOWN.read_text(encoding="utf-8"))
+
+
+@pytest.fixture(scope="module")
+def known():
+    """The known layout findings; rewritten at the end in a ``TSOMPC_BROWSER_RECORD`` run."""
+    if RECORD not in ("", "shrink", "all"):
+        pytest.fail(f"TSOMPC_BROWSER_RECORD must be 'shrink' or 'all'; got {RECORD!r}", pytrace=False)
+    data = _load_known()
+    yield data
+    if RECORD:
+        pages = {p for _, p in PAGES}
+        out = {page: {d: dict(sorted(keys.items())) for d, keys in sorted(dets.items()) if keys}
+               for page, dets in data.items() if page in pages}
+        out = {page: dets for page, dets in out.items() if dets}
+        ordered = {p: out[p] for _, p in PAGES if p in out}
+        KNOWN.write_text(json.dumps(ordered, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def _compare(path: str, findings: list[dict], known: dict) -> list[str]:
+    """What differs between a page's layout ``findings`` and its known list (see the module docstring)."""
+    seen = collections.Counter((f["detector"], f["key"]) for f in findings)
+    allowed = collections.Counter({(d, k): n for d, keys in known.get(path, {}).items() for k, n in keys.items()})
+    detail = {}
+    for f in findings:
+        detail.setdefault((f["detector"], f["key"]), f["detail"])
+    problems = []
+    for (d, k), n in sorted((seen - allowed).items()):
+        problems.append(f"{d}: {k} ({n} more than the {allowed[(d, k)]} known; {detail[(d, k)]})")
+    for (d, k), n in sorted((allowed - seen).items()):
+        problems.append(f"fixed, delete from {KNOWN.name}: {d}: {k} (known {allowed[(d, k)]}, seen {seen[(d, k)]})")
+    return problems
+
+
 @pytest.mark.parametrize("name,path", PAGES, ids=[name for name, _ in PAGES])
-def test_page_renders_cleanly(site, browser, name, path):
-    """The page loads without errors, its images decode and its math is typeset; screenshot it."""
-    problems = _visit(browser, site["url"], path, ARTIFACTS / f"{name}.png")
+def test_page_renders_cleanly(site, browser, known, name, path):
+    """The page loads without errors, its images decode and its math is typeset, its layout findings
+    are exactly the known ones; screenshot it."""
+    layout = []
+    problems = _visit(browser, site["url"], path, ARTIFACTS / f"{name}.png", layout=layout)
+    if RECORD:
+        seen = collections.Counter((f["detector"], f["key"]) for f in layout)
+        if RECORD == "shrink":
+            old = known.get(path, {})
+            seen = collections.Counter({(d, k): min(n, old.get(d, {}).get(k, 0)) for (d, k), n in seen.items()})
+        entry = {}
+        for (d, k), n in seen.items():
+            if n:
+                entry.setdefault(d, {})[k] = n
+        known[path] = entry
+    problems += _compare(path, layout, known)
     assert not problems, f"{path}:\n" + "\n".join(problems)
+
+
+def test_known_violations_name_pages_and_detectors():
+    """Every entry of the known list names a page that is checked and one of the detectors."""
+    pages = {p for _, p in PAGES}
+    for page, dets in _load_known().items():
+        assert page in pages, f"{KNOWN.name}: {page} is not a page of the book"
+        for d, keys in dets.items():
+            assert d in DETECTORS, f"{KNOWN.name}: {page}: unknown detector {d!r}"
+            assert keys and all(isinstance(n, int) and n >= 1 for n in keys.values()), f"{KNOWN.name}: {page}: {d}"
 
 
 _BROKEN = r"""<!DOCTYPE html>
@@ -285,3 +453,60 @@ def test_the_check_catches_broken_pages(site, browser):
         assert fault in text, f"{fault!r} not reported in:\n{text}"
     assert "math node 0" not in text
     assert _visit(browser, site["url"], "_no_mathjax.html") == ["MathJax did not load, math left as TeX source"]
+
+
+_PNG = ("data:image/png;base64,iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAhKmMIQAAAABJRU5ErkJggg==")
+
+_LAYOUT = f"""<!DOCTYPE html>
+<html><head><title>layout</title><link rel="stylesheet" href="_static/tsompc.css"></head>
+<body style="margin: 0; font-size: 16px">
+<main><article class="bd-article" style="width: 700px; padding: 0 20px">
+<section id="wide">
+  <div class="too-wide" style="width: 900px">a block wider than the column</div>
+  <div class="clipping" style="width: 300px; overflow: hidden"><div style="width: 500px">clipped</div></div>
+  <div class="cell_output"><div class="output text_html"><table class="dataframe"><tr>
+    <td>{"1.234e-05 " * 150}</td></tr></table></div></div>
+  <div class="own-box" style="overflow-x: auto"><div style="width: 1500px">scrolls in its own box</div></div>
+  <div class="cell_input"><pre>{"x = 1; " * 150}</pre></div>
+</section>
+<section id="figures">
+  <div class="cell_output"><img src="{_PNG}" width="100" height="50"></div>
+  <figure id="fig-ok"><img src="{_PNG}" width="100" height="50"><figcaption>Plot 1: a caption</figcaption></figure>
+  <figure id="fig-empty"><img src="{_PNG}" width="100" height="50"><figcaption> </figcaption></figure>
+</section>
+<section id="code">
+  <div class="cell_input"><pre>x = 1
+assert x == 1, "shown to readers"</pre></div>
+  <details><summary>hidden input</summary><pre>assert x == 2, "collapsed"</pre></details>
+  <pre style="display: none">assert x == 3, "removed"</pre>
+  <pre>reassert(x)  # no assert statement</pre>
+</section>
+<section id="text">
+  <p class="tiny" style="font-size: 10px">tiny text</p>
+  <p class="fine" style="font-size: 11px">small but readable text</p>
+</section>
+</article></main></body></html>
+"""
+
+
+def test_the_layout_detectors_catch_broken_pages(site, browser):
+    """Negative control of the layout detectors: a page with each fault, and with the same element done right."""
+    (site["html"] / "_layout.html").write_text(_LAYOUT, encoding="utf-8")
+    layout = []
+    assert _visit(browser, site["url"], "_layout.html", layout=layout) == []
+    found = sorted((f["detector"], f["key"]) for f in layout)
+    assert found == sorted([
+        ("wide", "#wide div.too-wide"), ("wide", "#wide div.clipping"),
+        ("caption", "#figures img"), ("caption", "#figures figure#fig-empty"),
+        ("assert", 'assert x == 1, "shown to readers"'),
+        ("small", "#text p.tiny")]), "\n".join(f"{f['detector']}: {f['key']} ({f['detail']})" for f in layout)
+    # the comparison with the known list: a new finding and a fixed entry both fail
+    known = {"_layout.html": {"wide": {"#wide div.too-wide": 1, "#wide div.clipping": 1},
+                              "caption": {"#figures img": 1, "#figures figure#fig-empty": 1},
+                              "assert": {'assert x == 1, "shown to readers"': 1},
+                              "small": {"#text p.tiny": 1, "#text p.gone": 1}}}
+    assert _compare("_layout.html", layout, known) == [
+        f"fixed, delete from {KNOWN.name}: small: #text p.gone (known 1, seen 0)"]
+    del known["_layout.html"]["wide"]["#wide div.clipping"]
+    problems = _compare("_layout.html", layout, known)
+    assert len(problems) == 2 and problems[0].startswith("wide: #wide div.clipping (1 more than the 0 known; content 500")
