@@ -67,3 +67,74 @@ def test_surface_heatmaps_draws_one_panel_per_controller(tmp_path):
         surface_heatmaps(surf, "nope", "x")
     with pytest.raises(ValueError, match="controllers must be a non-empty sequence of names"):
         surface_heatmaps(surf, "fod", "FoD", controllers="TSO-MPC")
+
+
+# --- the book's style and tables ---------------------------------------------------------------------------
+
+from tsompc.plotting import (BODY_FONT_PX, BOOK_STYLE, COLUMN_PX, FIGURE_DPI, FIGURE_WIDTH, FONT_PT,  # noqa: E402
+                             MAX_PANELS_PER_ROW, book_figsize, rendered_font_px, show_table, use_book_style)
+
+
+def test_rendered_font_px_follows_the_scaling_rule():
+    assert rendered_font_px(12, 6.5) == pytest.approx(12 * 100 / 72)              # unscaled: 16.7 px
+    assert rendered_font_px(10, 11) == pytest.approx(10 / 72 * 672 / 11)          # scaled to the column: 8.5 px
+    assert rendered_font_px(10, 11, dpi=200) == pytest.approx(rendered_font_px(10, 11))   # dpi does not help
+    with pytest.raises(ValueError, match="width_in must be a finite number > 0"):
+        rendered_font_px(12, 0)
+
+
+def test_the_book_style_keeps_figures_in_the_column_and_fonts_at_body_size():
+    assert FIGURE_WIDTH * FIGURE_DPI <= COLUMN_PX
+    fonts = {k: v for k, v in BOOK_STYLE.items() if k.endswith(("size", "fontsize")) and k != "figure.figsize"}
+    assert fonts and all(v >= FONT_PT for v in fonts.values())
+    assert rendered_font_px(FONT_PT, FIGURE_WIDTH) >= BODY_FONT_PX
+    assert BODY_FONT_PX * 72 / FIGURE_DPI <= FONT_PT
+    assert book_figsize(2, 3) == (FIGURE_WIDTH, 7.8)
+    with pytest.raises(ValueError, match=f"ncols must be at most {MAX_PANELS_PER_ROW}"):
+        book_figsize(3)
+
+
+def test_a_book_figure_saved_tight_fits_the_column(tmp_path):
+    import matplotlib as mpl
+    from PIL import Image
+
+    with mpl.rc_context():
+        use_book_style()
+        assert mpl.rcParams["font.size"] == FONT_PT and mpl.rcParams["figure.dpi"] == FIGURE_DPI
+        fig, axes = plt.subplots(2, 2, figsize=book_figsize(2, 2), sharex=True)
+        for ax in axes.flat:
+            ax.plot([0, 1, 2], [0, 1000, 2000], label="TSO-MPC")
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("angle (deg)")
+            ax.set_title("joint 1")
+        axes[0, 0].legend()
+        out = tmp_path / "fig.png"
+        fig.savefig(out, bbox_inches="tight")                 # the inline backend's way
+        texts = [t for t in fig.findobj(mpl.text.Text) if t.get_text()]
+        plt.close(fig)
+    width = Image.open(out).size[0]
+    assert width <= COLUMN_PX
+    assert min(t.get_fontsize() for t in texts) * FIGURE_DPI / 72 >= BODY_FONT_PX
+
+
+def test_show_table_formats_names_and_hides_the_index():
+    frame = pd.DataFrame({"fod": [0.0123, 1.2e-5, np.inf, np.nan], "runs": [1, 20000, 3, 4],
+                          "reason": ["the loop stopped on a QP failure at the first sample", "b", "c", "d"]},
+                         index=pd.Index(["TSO", "GWO", "HHO", "SBO"], name="optimizer"))
+    frame.columns.name = "quantity"                              # would make pandas' second header row
+    t = show_table(frame, formats={"fod": "{:.3f}"}, names={"fod": "FoD", "optimizer": "Optimizer"}, index=True)
+    assert t.text.columns.tolist() == ["Optimizer", "FoD", "runs", "reason"]
+    assert t.text["FoD"].tolist() == ["0.012", "0.000", "∞", "–"]
+    assert t.text["runs"].tolist() == ["1", "20\u2009000", "3", "4"]
+    html = t._repr_html_()
+    assert html.count("<tr>") == 5 and "index_name" not in html and "row_heading" not in html   # one header row
+    assert 'class="dataframe tsompc-table"' in html and "tsompc-wrap" in html and "tsompc-num" in html
+    assert html == show_table(frame, formats={"fod": "{:.3f}"}, names={"fod": "FoD", "optimizer": "Optimizer"},
+                              index=True)._repr_html_()          # deterministic ids: nbval-stable
+    assert repr(t).splitlines()[0].split() == ["Optimizer", "FoD", "runs", "reason"]
+    default = show_table(frame[["fod"]])
+    assert default.text["fod"].tolist() == ["0.0123", "1.200×10⁻⁵", "∞", "–"] and "e-05" not in default._repr_html_()
+    with pytest.raises(ValueError, match="names names columns not in the table"):
+        show_table(frame, names={"nope": "x"})
+    with pytest.raises(ValueError, match="frame must be a pandas DataFrame"):
+        show_table([1, 2])

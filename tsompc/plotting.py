@@ -174,6 +174,8 @@ def _default_format(v) -> str:
     if isinstance(v, (float, np.floating)):
         if math.isinf(v):
             return "∞" if v > 0 else "−∞"
+        if 1e4 <= abs(v) < 1e6:
+            return f"{v:,.0f}".replace(",", "\u2009")
         if v != 0 and not (1e-3 <= abs(v) < 1e6):
             m, e = f"{v:.3e}".split("e")
             return f"{m}×10{_superscript(int(e))}"
@@ -238,8 +240,8 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
         if unknown:
             raise ValueError(f"{what} names columns not in the table: {unknown}")
     if wrap is None:
-        wrap = [c for c in df.columns if df[c].dtype == object
-                and df[c].map(lambda v: len(str(v))).max(initial=0) > 30]
+        wrap = [c for c in df.columns if (pd.api.types.is_object_dtype(df[c]) or pd.api.types.is_string_dtype(df[c]))
+                and max((len(str(v)) for v in df[c]), default=0) > 30]
     cells = {}
     for c in df.columns:
         f = formats.get(c)
