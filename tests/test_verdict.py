@@ -1,0 +1,62 @@
+"""The front page's verdict (tsompc.verdict), recomputed from book/data: it fails if a number drifts."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tsompc import verdict
+from tsompc.paper import PAPER_TABLE1
+from tsompc.protocol import Protocol, mpc_objective
+
+
+@pytest.fixture(scope="module")
+def facts():
+    return verdict.facts()
+
+
+def test_readings_and_table1(facts):
+    assert (facts["n_readings"], facts["n_numbers"], facts["n_match"], facts["n_match_second"]) == (128, 30, 28, 27)
+    assert facts["n_match_accurate"] == 2
+    # the MPC's prediction model is decided by its two settling times only
+    assert facts["mpc_ts_by_discretization"] == {"euler": 2, "paper": 1, "zoh": 0, "paper-pinv-Ad": 0}
+    assert facts["te_worse_readings"] == 0
+    assert facts["fod_optimum"] == facts["fod_trial_and_error"]
+    assert round(facts["fod_optimum"] / facts["fod_step"]) == 14
+
+
+def test_euler_error_law_reproduces_the_ctc_overshoots(facts):
+    # the closed form and the package's simulator agree with each other and with Table 1
+    assert facts["n_os_ctc_error_law"] == 10 and facts["os_dev_error_law"] < 1e-4
+    assert facts["os_dev_paper_sim"] < 1e-4 and facts["os_dev_accurate"] > 0.3
+    kp, kd = 49.5653, 11.2297          # GWO-CTC link 1, physical names (Table 1 prints them swapped)
+    assert abs(verdict.euler_error_law_overshoot(kp, kd) - PAPER_TABLE1["GWO-CTC"]["overshoot"][0]) < 1e-4
+
+
+def test_the_rest(facts):
+    assert facts["mpc_failed"] == 1 and facts["mpc_trials"] == 6
+    assert facts["t2_mpc_lowest"] and max(abs(v) for v in facts["t2_mpc_rel"].values()) < 0.01
+    assert facts["tracking_max"] < 1e-3
+    assert facts["plus_settle"] and facts["minus_settle"] == 0
+    assert facts["bd_paper_angle_rows_zero"] and facts["bd_zoh_angle_rows"] > 1e-3
+    assert facts["factorial_paper_box_better"] == ["tso"] and facts["factorial_log_box"]["mpc_better"] == 8
+    assert all(c["mpc_better"] == 8 for c in facts["fair"].values())
+    assert facts["hv"]["ctc"] > facts["hv"]["mpc"] and facts["nmpc_ratio"] > 20
+
+
+def test_torque_weight_sample_holds_the_sweeps_best(facts):
+    p = PAPER_TABLE1["TSO-MPC"]
+    R = np.r_[0.0, verdict.TORQUE_SWEEP]
+    J = mpc_objective(Protocol())(np.column_stack([np.full_like(R, p["Q1"]), np.full_like(R, p["Q2"]), R, R]))
+    assert R[np.argmin(J)] == facts["R_best"] and J.min() == facts["fod_R_best"]
+    assert facts["fod_R0"] - facts["fod_R_best"] >= facts["fod_step"]
+
+
+def test_claims_table(facts):
+    table = verdict.claims_table()
+    assert list(table.columns) == ["claim", "paper", "ours", "verdict", "confidence", "chapter"]
+    assert table["verdict"].value_counts().to_dict() == {
+        "reproduced": 7, "contradicted": 2, "not reproduced": 2, "partly reproduced": 1}
+    assert table["confidence"].str.contains(": ").all()
+    text = " ".join(table["ours"])
+    assert "28 of 30" in text and "1 of 6" in text
+    assert set(verdict.beyond()) == {"factorial", "chapter-fair", "chapter-nmpc"}

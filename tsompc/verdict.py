@@ -1,0 +1,283 @@
+"""The book's verdict on the paper, computed from the stored results.
+
+    from tsompc.verdict import claims_table, facts, beyond
+    claims_table()          # claim | paper | ours | verdict | confidence | chapter, one row per claim
+    facts()["n_match"]      # 28: Table 1 numbers reproduced by the chosen reading
+    beyond()                # one sentence per "beyond the paper" question
+
+Every number comes from ``book/data`` (the CSV files written by ``python -m tsompc reproduce``,
+``study``, ``fronts`` and ``benchmarks/nmpc_step.py``, see ``book/data/README.md``) or from a small
+computation of the package (Eq 3's input matrix at rest, a short torque-weight sweep, the
+forward-Euler error law of the computed-torque loop); the only typed numbers are the paper's, in
+:mod:`tsompc.paper`.  The front page of the book (``book/index.ipynb``) shows these tables and
+``tests/test_verdict.py`` recomputes them.
+
+The verdict scale is that of replication reports: *reproduced*, *partly reproduced*, *not
+reproduced*, *contradicted* (our evidence says the opposite under the paper's own conditions); the
+confidence is *strong* (independent lines agree, no selection involved), *moderate* or *weak* (few
+numbers, or a reading chosen to fit the same numbers it is scored on), each with its reason.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
+from .readings import OS_TOLERANCE, READING_NAMES
+
+__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "euler_error_law_overshoot", "facts", "claims_table", "beyond"]
+
+#: The stored results the verdict is computed from.
+DATA = Path(__file__).resolve().parent.parent / "book" / "data"
+#: The verdict scale and the confidence scale.
+VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "contradicted")
+CONFIDENCES = ("strong", "moderate", "weak")
+_CTCS = [c for c in PAPER_TABLE1 if c.endswith("CTC")]
+_INDICES = ("IAE", "ITAE", "ISE", "ITSE")
+#: The common torque weights R1 = R2 of chapter 9's sweep (besides R = 0); the verdict evaluates its
+#: points 3-6, which hold the sweep's best (``tests/test_verdict.py`` checks this on the whole sweep).
+TORQUE_SWEEP = np.geomspace(1e-3, 50, 30)
+
+
+def euler_error_law_overshoot(kp: float, kd: float, Ts: float = 0.01, duration: float = 5.0) -> float:
+    """Overshoot (%) of a unit step under the error law e'' + kd e' + kp e = 0, forward Euler at Ts.
+
+    A computed-torque controller with an exact model leaves each joint this linear error law; a
+    forward-Euler plant samples it as x[k+1] = x[k] + Ts v[k], v[k+1] = v[k] - Ts (kp x[k] + kd v[k]),
+    with x = q - 1 starting at -1.  This is a closed form of the loop, independent of the arm's
+    simulator, the MPC and every measurement reading but the overshoot's.
+    """
+    A = np.array([[1.0, Ts], [-Ts * kp, 1.0 - Ts * kd]])
+    x, peak = np.array([-1.0, 0.0]), -np.inf
+    for _ in range(int(round(duration / Ts))):
+        x = A @ x
+        peak = max(peak, x[0])
+    return 100.0 * max(peak, 0.0)
+
+
+def _read(data: Path, name: str) -> pd.DataFrame:
+    return pd.read_csv(Path(data) / name)
+
+
+@lru_cache(maxsize=4)
+def _facts(data: str) -> dict:
+    from .lpv import discretize, lpv_matrices
+    from .arm import TwoLinkArm
+    from .protocol import Protocol, mpc_objective
+    from .study import controller_effect, load_runs
+    from . import fair, fronts
+
+    data = Path(data)
+    f: dict = {}
+    protocol = Protocol()
+    # -- the readings: 128 combinations replayed on the paper's parameters, scored on Table 1's 30 numbers
+    readings = _read(data, "readings.csv").sort_values("rank")
+    best = readings.iloc[0]
+    f["n_readings"] = len(readings)
+    f["n_numbers"] = int(best["n_numbers"])
+    f["n_match"] = int(best["n_match"])
+    f["n_match_second"] = int(readings["n_match"].iloc[1])
+    for k in ("n_ts", "n_os", "n_fod"):
+        f[k] = int(best[k])
+    others = [c for c in READING_NAMES if c not in ("integrator", "discretization")]
+    same = np.logical_and.reduce([readings[c].astype(str) == str(best[c]) for c in others])
+    acc = readings[same & (readings["integrator"] == "dopri") & (readings["discretization"] == "zoh")].iloc[0]
+    f["n_match_accurate"] = int(acc["n_match"])
+    euler_plant = readings[same & (readings["integrator"] == best["integrator"])].set_index("discretization")
+    f["n_ts_by_discretization"] = euler_plant["n_ts"].astype(int).to_dict()
+    f["n_match_by_discretization"] = euler_plant["n_match"].astype(int).to_dict()
+    f["te_worse_readings"] = int((readings["fod_trial_and_error"] > readings["fod_tso_mpc"] + 1e-12).sum())
+    # -- the paper's parameters replayed on both simulators
+    replay = _read(data, "table1_replay.csv")
+    opt = replay[replay["point"] == "paper optimum"].set_index(["simulator", "controller"])
+    os_dev, ts_ok = {}, {}
+    for sim in ("paper", "accurate"):
+        os_dev[sim] = max(abs(opt.loc[(sim, c), f"os_link{j}"] - PAPER_TABLE1[c]["overshoot"][j - 1])
+                          for c in _CTCS for j in (1, 2))
+        ts_ok[sim] = sum(abs(opt.loc[(sim, c), f"ts_link{j}"] - PAPER_TABLE1[c]["settling_time"][j - 1])
+                         < 0.5 * protocol.Ts for c in _CTCS for j in (1, 2))
+    law = [abs(euler_error_law_overshoot(opt.loc[("paper", c), f"kp{j}"], opt.loc[("paper", c), f"kd{j}"],
+                                         protocol.Ts, protocol.duration) - PAPER_TABLE1[c]["overshoot"][j - 1])
+           for c in _CTCS for j in (1, 2)]
+    f["os_dev_paper_sim"], f["os_dev_accurate"], f["os_dev_error_law"] = os_dev["paper"], os_dev["accurate"], max(law)
+    f["n_os_ctc_error_law"] = int(sum(d < OS_TOLERANCE for d in law))
+    f["ctc_ts_match"] = ts_ok["paper"]
+    # the MPC's two settling times, by the prediction model (discretization touches only the MPC)
+    f["mpc_ts_by_discretization"] = {k: v - f["ctc_ts_match"] for k, v in f["n_ts_by_discretization"].items()}
+    mpc = replay[replay["controller"] == "TSO-MPC"].set_index(["simulator", "point"])
+    f["fod_optimum"] = float(mpc.loc[("paper", "paper optimum"), "fod"])
+    f["fod_trial_and_error"] = float(mpc.loc[("paper", "trial and error"), "fod"])
+    f["fod_step"] = float(np.exp(-protocol.eta) * protocol.Ts)
+    f["ess_max"] = float(replay.loc[replay["simulator"] == "paper", ["ess_link1", "ess_link2"]].to_numpy().max())
+    # -- Table 1 re-tuned (six trials per controller)
+    t1 = _read(data, "table1.csv").set_index("controller")
+    f["mpc_fod_best"] = float(t1.loc["TSO-MPC", "fod_best"])
+    f["mpc_failed"], f["mpc_trials"] = int(t1.loc["TSO-MPC", "n_failed"]), int(t1.loc["TSO-MPC", "n_trials"])
+    ctc = t1.loc[_CTCS]
+    f["ctc_fod_mean"] = (float(ctc["fod_mean"].min()), float(ctc["fod_mean"].max()))
+    f["ctc_fod_best_min"] = float(ctc["fod_best"].min())
+    f["paper_ctc_fod"] = (min(PAPER_TABLE1[c]["fod"] for c in _CTCS), max(PAPER_TABLE1[c]["fod"] for c in _CTCS))
+    f["mpc_ts_max"] = float(t1.loc["TSO-MPC", ["ts_link1", "ts_link2"]].max())
+    f["ctc_ts_min"] = float(ctc[["ts_link1", "ts_link2"]].max(axis=1).min())
+    f["mpc_os_max"] = float(t1.loc["TSO-MPC", ["os_link1", "os_link2"]].max())
+    f["ctc_os_min"] = float(ctc[["os_link1", "os_link2"]].max(axis=1).min())
+    # -- Table 2
+    t2 = _read(data, "table2.csv").set_index("controller")
+    f["t2_mpc_lowest"] = all(t2[k].idxmin() == "TSO-MPC" for k in _INDICES)
+    f["t2_mpc_rel"] = {k: float(t2.loc["TSO-MPC", k] / PAPER_TABLE2["TSO-MPC"][k] - 1) for k in _INDICES}
+    # -- tracking and robustness
+    f["tracking_max"] = float(_read(data, "tracking_summary.csv")["max_abs_error"].max())
+    rob = _read(data, "robustness_summary.csv")
+    plus, minus = rob[rob["error"] > 0], rob[rob["error"] < 0]
+    f["plus_settle"] = bool(np.isfinite(plus["step_fod"]).all())
+    f["plus_ess"] = float(plus["step_ess"].max())
+    f["minus_settle"] = int(np.isfinite(minus.groupby("parameter")["step_fod"].first()).sum())
+    f["minus_fourier_max"] = float(minus["fourier_max_abs_error"].max())
+    # -- Eq 3's printed B_d at rest, against the exact zero-order hold
+    A0, B0 = lpv_matrices(TwoLinkArm(), np.zeros(4))
+    Bp, Bz = discretize(A0, B0, protocol.Ts, "paper")[1], discretize(A0, B0, protocol.Ts, "zoh")[1]
+    f["bd_paper_angle_rows_zero"] = bool(np.all(Bp[:2] == 0.0))
+    f["bd_zoh_angle_rows"] = float(np.abs(Bz[:2]).max())
+    # -- §5's torque weight: R = 0 against the points of chapter 9's sweep around its best one
+    p = PAPER_TABLE1["TSO-MPC"]
+    R = np.r_[0.0, TORQUE_SWEEP[3:7]]
+    J = mpc_objective(protocol)(np.column_stack([np.full_like(R, p["Q1"]), np.full_like(R, p["Q2"]), R, R]))
+    f["fod_R0"], f["fod_R_best"], f["R_best"] = float(J[0]), float(J.min()), float(R[np.argmin(J)])
+    # -- beyond the paper: the factorial study (paper's box and log scale), the fair study, the fronts, NMPC
+    for key, name in (("paper_box", "study.csv"), ("log_box", "study_log.csv")):
+        table, counts = controller_effect(load_runs(data / name))
+        f[f"factorial_{key}"] = dict(counts)
+        f[f"factorial_{key}_better"] = table.loc[(table["a12_mpc_beats_ctc"] > 0.5) & table["significant"],
+                                                 "optimizer"].tolist()
+    runs = fair.load_fair(data / "fair_study.csv")
+    f["fair"] = {k: dict(fair.controller_effect(runs, k)[1]) for k in fair.OBJECTIVES}
+    energy = runs[runs["success"]].groupby(["objective", "controller"])["u_l2"].median()
+    f["fair_energy_ratio"] = {k: float(energy[(k, "mpc")] / energy[(k, "ctc")]) for k in fair.OBJECTIVES}
+    fod_mpc = runs[(runs["objective"] == "fod") & (runs["controller"] == "mpc")]["fod"]
+    f["fair_mpc_negative"], f["fair_mpc_runs"] = int((fod_mpc < 0).sum()), int(fod_mpc.size)
+    hv = fronts.hypervolumes(fronts.load_fronts(data / "fronts.csv")).groupby("controller")["hypervolume"].median()
+    f["hv"] = {c: float(hv[c]) for c in ("ctc", "mpc")}
+    nmpc = _read(data, "nmpc_step.csv")
+    ipopt = nmpc[(nmpc["plant"] == "accurate") & (nmpc["task"] == "step") & (nmpc["controller"] == "NMPC (ipopt)")]
+    f["nmpc_ratio"] = float(ipopt["ratio_to_condensed"].iloc[0])
+    return f
+
+
+def facts(data=DATA) -> dict:
+    """Every number the verdict quotes, computed from ``data`` (cached per directory; a copy)."""
+    return dict(_facts(str(Path(data).resolve())))
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:+.1f} %"
+
+
+def claims_table(data=DATA) -> pd.DataFrame:
+    """The paper's claims, the paper's value, ours, the verdict, the confidence with its reason, the chapter.
+
+    ``chapter`` is the MyST label of the chapter that holds the evidence.
+    """
+    f = facts(data)
+    d = f["mpc_ts_by_discretization"]
+    os_paper = [v for c in _CTCS for v in PAPER_TABLE1[c]["overshoot"]]
+    ts_paper = {c: max(PAPER_TABLE1[c]["settling_time"]) for c in PAPER_TABLE1}
+    os_worst = {c: max(PAPER_TABLE1[c]["overshoot"]) for c in PAPER_TABLE1}
+    rows = [
+        ("§4.1, Table 1: the ten CTC overshoots of the paper's printed gains",
+         f"{min(os_paper):.2f}-{max(os_paper):.2f} %",
+         f"on a forward-Euler arm within {f['os_dev_paper_sim']:.0e} points, and {f['n_os_ctc_error_law']} of 10 "
+         f"within {OS_TOLERANCE} points from the closed-form Euler error law alone (largest gap "
+         f"{f['os_dev_error_law']:.0e}); on the accurate plant off by up to {f['os_dev_accurate']:.2f} points",
+         "reproduced", "strong: ten numbers to 1e-4 points by a closed form of the loop, no search over readings; "
+         "it also shows that the paper's arm was simulated with forward Euler", "measures"),
+        ("§4.1, Table 1 as a whole: settling times, overshoots and FoD of the printed designs",
+         f"{f['n_numbers']} numbers",
+         f"{f['n_match']} of {f['n_numbers']} on the paper's simulator (next best reading {f['n_match_second']}); "
+         f"{f['n_match_accurate']} of {f['n_numbers']} on the accurate plant",
+         "reproduced", f"moderate: the reading is the best of {f['n_readings']} scored on the same "
+         f"{f['n_numbers']} numbers; that the MPC also predicted with forward Euler rests on its two settling "
+         f"times alone (Euler model {d['euler']} of 2, printed B_d {d['paper']}, exact hold {d['zoh']})", "tuning"),
+        ("§4.1: TSO's optimum beats the trial-and-error weights",
+         f"FoD {PAPER_TABLE1['TSO-MPC']['fod']} against {PAPER_TRIAL_AND_ERROR['fod']}",
+         f"both {f['fod_optimum']:.4f} ({f['fod_optimum'] / f['fod_step']:.0f} FoD steps, one plateau); "
+         f"the trial-and-error point is worse in {f['te_worse_readings']} of {f['n_readings']} readings",
+         "not reproduced", "strong: a sampled FoD without overshoot is a whole number of steps; no reading "
+         "separates the two points", "errata"),
+        ("§4.1, Table 1 re-tuned: TSO-MPC has the lowest FoD",
+         f"TSO-MPC {PAPER_TABLE1['TSO-MPC']['fod']} (mean of 6), CTCs {f['paper_ctc_fod'][0]:.3f}-"
+         f"{f['paper_ctc_fod'][1]:.3f}",
+         f"TSO-MPC best {f['mpc_fod_best']:.3f} against the CTCs' best {f['ctc_fod_best_min']:.3f}; "
+         f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles, so its mean is infinite; "
+         f"CTC means {f['ctc_fod_mean'][0]:.3f}-{f['ctc_fod_mean'][1]:.3f}",
+         "partly reproduced", "moderate: six trials per controller from one root seed; the failed trial is a "
+         "property of the search box (errata 10)", "tuning"),
+        ("§4.1, §5: TSO-MPC settles faster and overshoots less than every CTC",
+         f"{ts_paper['TSO-MPC']:.2f} s and {os_worst['TSO-MPC']:.0f} % against at least "
+         f"{min(ts_paper[c] for c in _CTCS):.2f} s and {min(os_worst[c] for c in _CTCS):.1f} %",
+         f"{f['mpc_ts_max']:.2f} s and {f['mpc_os_max']:.1f} % against at least {f['ctc_ts_min']:.2f} s and "
+         f"{f['ctc_os_min']:.1f} %", "reproduced",
+         "strong: every tuned and every printed design; but under unequal actuators (see beyond the paper)",
+         "conclusions"),
+        ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE and ITSE",
+         ", ".join(f"{k} {PAPER_TABLE2['TSO-MPC'][k]:.3g}" for k in _INDICES),
+         ("lowest on all four" if f["t2_mpc_lowest"] else "not lowest on all four") + "; ours differ by "
+         + ", ".join(f"{k} {_pct(v)}" for k, v in f["t2_mpc_rel"].items()),
+         "reproduced" if f["t2_mpc_lowest"] else "not reproduced",
+         "moderate: the ITSE only as the integral of (t e)^2, not Eq 10's t e^2; three CTC columns of Table 2 "
+         "repeat each other and are not compared", "setpoint"),
+        ("§4.3, Figures 4-5: TSO-MPC tracks the Fourier trajectory of Eq 12", "figures only",
+         f"largest error {f['tracking_max']:.1e} rad after the start-up transient", "reproduced",
+         "moderate: the paper gives no number to compare; its reference starts away from the arm", "trajectory"),
+        ("§4.4: +50 % errors of link masses or lengths, ignorable steady-state error", "figures 6-7",
+         f"{'both settle' if f['plus_settle'] else 'not all settle'}, largest steady-state error {f['plus_ess']:.1g} rad",
+         "reproduced" if f["plus_settle"] else "not reproduced",
+         "moderate: the sentence admits two readings (error in the plant or in the model)", "robustness"),
+        ("§4.4: -50 % errors of link masses or lengths, ignorable steady-state error", "figures 6-7",
+         f"{f['minus_settle']} of 2 settle on the step; on the trajectory errors up to "
+         f"{f['minus_fourier_max']:.1f} rad", "contradicted" if f["minus_settle"] == 0 else "partly reproduced",
+         "moderate: the paper's conditions with the error in the plant; with the error in the MPC's model "
+         "instead, -50 % settles and +50 % length diverges (errata 12)", "robustness"),
+        ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
+         f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
+         "contradicted", "strong: a deterministic counterexample at Table 1's own weights; the chapter's sweep finds it "
+         "on both simulators", "conclusions"),
+        ("§5: all algorithms reach a small steady-state error", "stated",
+         f"at most {f['ess_max']:.0e} rad", "reproduced", "strong: every printed design, both simulators",
+         "conclusions"),
+        ("Eq 3: B_d = A^+ (e^{Ts A} - I) B, the discretised input matrix", "formula",
+         f"zeroes the angle rows at rest ({'all zero' if f['bd_paper_angle_rows_zero'] else 'not zero'}; exact "
+         f"hold up to {f['bd_zoh_angle_rows']:.1e}): not the zero-order hold, since A is singular",
+         "not reproduced", "strong: exact algebra, checked against a symbolic derivation", "chapter-arm"),
+    ]
+    table = pd.DataFrame(rows, columns=["claim", "paper", "ours", "verdict", "confidence", "chapter"])
+    assert table["verdict"].isin(VERDICTS).all()
+    assert table["confidence"].str.split(":").str[0].isin(CONFIDENCES).all()
+    return table
+
+
+def beyond(data=DATA) -> dict:
+    """One quotable sentence per "beyond the paper" question, keyed by the chapter's MyST label."""
+    f = facts(data)
+    pb, lb = f["factorial_paper_box"], f["factorial_log_box"]
+    fa, e = f["fair"], f["fair_energy_ratio"]
+    return {
+        "factorial": (
+            f"Is it the optimizer or the controller, under the paper's unequal conditions? In the paper's search "
+            f"box the MPC is significantly better than the CTC with {pb['mpc_better']} of {pb['n']} optimizers "
+            f"({', '.join(o.upper() for o in f['factorial_paper_box_better'])}) and worse with {pb['mpc_worse']}; "
+            f"searched on a log scale it is better with {lb['mpc_better']} of {lb['n']}: the box, not TSO, decides."),
+        "chapter-fair": (
+            f"Is the MPC better at the same 500 N m actuator, in boxes that bind neither? It tunes to a better "
+            f"objective with {fa['fod']['mpc_better']} of {fa['fod']['n']} optimizers under Eq 9 and "
+            f"{fa['itae']['mpc_better']} of {fa['itae']['n']} under the ITAE, but at {e['fod']:.1f} and "
+            f"{e['itae']:.1f} times the CTC's median energy, and on the four-objective fronts (FoD, peak torque, "
+            f"energy, robustness) the CTC covers more (hypervolume {f['hv']['ctc']:.2f} against "
+            f"{f['hv']['mpc']:.2f}): neither dominates."),
+        "chapter-nmpc": (
+            f"What would the nonlinear MPC that §1 calls too costly cost? IPOPT takes {f['nmpc_ratio']:.0f} times "
+            f"the compiled LPV-MPC's time per step (accurate plant, unit step, one benchmark run)."),
+    }
