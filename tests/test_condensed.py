@@ -286,3 +286,36 @@ def test_bad_state_reference_and_plant():
         mpc.simulate(Plant(), step(), x0=[0, 0, np.nan, 0])
     with pytest.raises(ValueError, match="r must hold at least 2 rows"):
         condensed_qp(ARM, np.zeros(4), SETPOINT[:1], [1, 1, 1, 1], [0, 0])
+
+
+def test_the_box_qp_solver_agrees_with_daqp():
+    """Oracle: DAQP (an independent dual active-set QP solver) on random strictly convex box QPs, well
+    and badly conditioned, with none, some or all bounds active, and on condensed MPC problems."""
+    import daqp
+
+    rng = np.random.default_rng(11)
+    cases = []
+    for n, cond, spread in ((2, 1e1, 0.1), (8, 1e3, 1.0), (20, 1e6, 10.0), (20, 1e2, 100.0), (40, 1e4, 3.0)):
+        for _ in range(15):
+            Qm, _ = np.linalg.qr(rng.standard_normal((n, n)))
+            H = (Qm * np.logspace(0, np.log10(cond), n)) @ Qm.T
+            cases.append((0.5 * (H + H.T), spread * rng.standard_normal(n), 1.0))
+    arm = TwoLinkArm()
+    for x, r in ((np.array([0.3, -0.2, 1.0, -2.0]), np.array([1.0, 1.0, 0.0, 0.0])),
+                 (np.zeros(4), np.array([2.0, -1.5, 0.0, 0.0]))):
+        H, g = condensed_qp(arm, x, np.tile(r, (11, 1)), [0.1, 0.1, 50.0, 50.0], [1e-4, 1e-4])
+        cases.append((0.5 * (H + H.T), g, 500.0))
+    active_seen = 0
+    for H, g, u_max in cases:
+        n = g.size
+        x, _ = solve_box_qp(H, g, u_max)
+        ref, _, exitflag, _ = daqp.solve(H, g, np.zeros((0, n)), np.full(n, u_max), np.full(n, -u_max),
+                                         np.zeros(n, dtype=np.int32), primal_tol=1e-12)
+        assert exitflag == 1
+        def cost(v):
+            return 0.5 * v @ H @ v + g @ v
+        # the same minimiser: equal costs to round-off, points within the problem's conditioning
+        assert cost(x) <= cost(ref) + 1e-9 * max(1.0, abs(cost(ref)))
+        np.testing.assert_allclose(x, ref, atol=1e-6 * u_max, rtol=0)
+        active_seen += int(np.any(np.isclose(np.abs(x), u_max)))
+    assert active_seen >= len(cases) // 2
