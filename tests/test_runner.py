@@ -282,6 +282,8 @@ def test_one_seed_rule_for_every_study():
     assert run_seed(2022, "hho", "mpc", 7, "log") == rule(2022, (2, 1, 7, 2))
     assert fair_seed(2022, "de", "ctc", "itae", 3) == rule(2022, (6, 0, 3, 3, 1))
     assert front_seed(2022, "mpc", 4) == rule(2022, (4, 1, 4))
+    from tsompc.protocol import trial_seed
+    assert trial_seed(2022, "MO-CTC", 3) == rule(2022, (2, 3))
     for bad in ((-1, (1,)), (1, (1, -2)), (1, (True,)), (1.5, (1,))):
         with pytest.raises(ValueError, match="root_seed must be|a seed key must be"):
             runner.unit_seed(*bad)

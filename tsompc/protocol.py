@@ -380,8 +380,9 @@ def trial_seed(root_seed: int, controller: str, trial: int) -> int:
         raise ValueError(f"controller must be one of {tuple(TABLE1_CONTROLLERS)}; got {controller!r}")
     trial = positive_int("trial", trial, minimum=0)
     i = list(TABLE1_CONTROLLERS).index(controller)
-    ss = np.random.SeedSequence(int(root_seed), spawn_key=(i, trial))
-    return int(ss.generate_state(1, np.uint32)[0])
+    from .runner import unit_seed
+
+    return unit_seed(int(root_seed), (i, trial))
 
 
 # ------------------------------------------------------------------------------------------
