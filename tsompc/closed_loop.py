@@ -65,11 +65,12 @@ class Response:
     ----------
     t : ndarray, shape (K + 1,)
         Sample times ``k Ts`` in s.
-    x : ndarray, shape (P, K + 1, 4)
-        States ``[q1, q2, qd1, qd2]``; a diverged loop keeps its last finite state.
-    u : ndarray, shape (P, K, 2)
+    x : ndarray, shape (P, K + 1, 2 n)
+        States ``[q, qd]`` (``[q1, q2, qd1, qd2]`` for the paper's arm, ``n = 2``; ``n`` joints for a
+        :class:`tsompc.robots.RobotPlant`); a diverged loop keeps its last finite state.
+    u : ndarray, shape (P, K, n)
         Torques held over each sample (zero after divergence).
-    r : ndarray, shape (K + 1, 4)
+    r : ndarray, shape (K + 1, 2 n)
         Reference states at the sample times.
     diverged : ndarray of bool, shape (P,)
         Loops stopped because their state left the bounds or turned non-finite.
@@ -117,19 +118,24 @@ class Response:
         object.__setattr__(self, "failed_at", failed_at)
 
     @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``: the state holds ``2 n`` entries (2 for the paper's arm)."""
+        return self.x.shape[-1] // 2
+
+    @property
     def q(self) -> np.ndarray:
-        """Joint angles, shape (P, K + 1, 2)."""
-        return self.x[..., :2]
+        """Joint angles, shape (P, K + 1, n)."""
+        return self.x[..., :self.n_joints]
 
     @property
     def qd(self) -> np.ndarray:
-        """Joint rates, shape (P, K + 1, 2)."""
-        return self.x[..., 2:]
+        """Joint rates, shape (P, K + 1, n)."""
+        return self.x[..., self.n_joints:]
 
     @property
     def error(self) -> np.ndarray:
-        """Angle tracking error ``r - q``, shape (P, K + 1, 2)."""
-        return self.r[None, :, :2] - self.q
+        """Angle tracking error ``r - q``, shape (P, K + 1, n)."""
+        return self.r[None, :, :self.n_joints] - self.q
 
     @property
     def stopped(self) -> np.ndarray:
@@ -213,7 +219,8 @@ class Response:
             ``t`` on; NaN on the last sample, which holds none), ``r_q1``, ``r_q2``,
             ``r_qd1``, ``r_qd2`` (the reference states) and the loop's ``status``
             (``"ok"``, ``"diverged"`` or ``"failed"``, see :attr:`status`) with ``stopped_at``
-            (``diverged_at`` or ``failed_at``, -1 if it ran to the end).
+            (``diverged_at`` or ``failed_at``, -1 if it ran to the end).  With ``n`` joints the
+            state, torque and reference columns run ``q1 .. qn``, ``qd1 .. qdn``, ``u1 .. un``.
 
         Examples
         --------
@@ -226,17 +233,19 @@ class Response:
         import pandas as pd
 
         P, K1 = self.x.shape[:2]
-        u = np.full((P, K1, 2), np.nan)
+        n = self.n_joints
+        u = np.full((P, K1, n), np.nan)
         u[:, :K1 - 1] = self.u
         stopped_at = np.where(self.failed, self.failed_at, self.diverged_at)
         cols = {"loop": np.repeat(np.arange(P), K1), "k": np.tile(np.arange(K1), P),
                 "t": np.tile(self.t, P)}
-        for j, name in enumerate(("q1", "q2", "qd1", "qd2")):
+        states = [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)]
+        for j, name in enumerate(states):
             cols[name] = self.x[:, :, j].ravel()
-        for j, name in enumerate(("u1", "u2")):
-            cols[name] = u[:, :, j].ravel()
-        for j, name in enumerate(("r_q1", "r_q2", "r_qd1", "r_qd2")):
-            cols[name] = np.tile(self.r[:, j], P)
+        for j in range(n):
+            cols[f"u{j + 1}"] = u[:, :, j].ravel()
+        for j, name in enumerate(states):
+            cols["r_" + name] = np.tile(self.r[:, j], P)
         cols["status"] = np.repeat(self.status, K1)
         cols["stopped_at"] = np.repeat(stopped_at, K1)
         return pd.DataFrame(cols)
@@ -250,7 +259,9 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     ----------
     controller : object
         See the module docstring for the three attributes it needs.
-    plant : Plant
+    plant : Plant or tsompc.robots.RobotPlant
+        (A RobotPlant of ``n`` joints makes the states ``2 n`` wide and the torques ``n``; the
+        controller, ``x0``, noise and disturbance follow.)
         One arm for all loops, or one per loop (its ``n_plants`` must be 1 or
         ``controller.n_agents``).
     reference : Trajectory
@@ -294,8 +305,8 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     >>> bool(abs(resp.error[0, -1, 0]) > 1e-3)          # a load the CTC leaves an offset to
     True
     """
-    if not isinstance(plant, Plant):
-        raise ValueError(f"plant must be a tsompc.plant.Plant; got {type(plant).__name__}")
+    nj = plant_joints(plant)
+    nx = 2 * nj
     P, H = check_controller(controller)
     Ts_c = getattr(controller, "Ts", None)
     if Ts_c is not None and abs(float(Ts_c) - plant.Ts) > 1e-12 * plant.Ts:
@@ -308,17 +319,17 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     Ts = plant.Ts
     K = loop_samples(duration, Ts, P, H)
     R, Acc = reference.sample(Ts, K + H + 1)
-    x = np.zeros((P, 4)) if x0 is None else as_batch("x0", x0, 4)
-    x = np.ascontiguousarray(np.broadcast_to(x, (P, 4)), dtype=float)
+    x = np.zeros((P, nx)) if x0 is None else as_batch("x0", x0, nx)
+    x = np.ascontiguousarray(np.broadcast_to(x, (P, nx)), dtype=float)
 
-    X = np.empty((P, K + 1, 4))
-    U = np.zeros((P, K, 2))
+    X = np.empty((P, K + 1, nx))
+    U = np.zeros((P, K, nj))
     X[:, 0] = x
     diverged_at = np.full(P, -1)
     failed_at = np.full(P, -1)
     alive = np.ones(P, dtype=bool)
     nxt = np.empty_like(x)
-    bounds = np.array([q_bound, q_bound, qd_bound, qd_bound])
+    bounds = np.array([q_bound] * nj + [qd_bound] * nj)
     _check_model("noise", noise, ("reset", "sample"))
     _check_model("disturbance", disturbance, ("reset", "torque"))
     plant.reset()
@@ -329,16 +340,16 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     if disturbance is not None:
         disturbance.reset()
     for k in range(K):
-        y = x if noise is None else x + _checked("noise", noise.sample(k, P), P, 4)
+        y = x if noise is None else x + _checked("noise", noise.sample(k, P), P, nx)
         u = np.asarray(controller.control(y, R[k:k + H + 1], Acc[k]), dtype=float)
-        if u.shape != (P, 2):
-            raise ValueError(f"controller returned torques of shape {u.shape}; expected {(P, 2)}")
+        if u.shape != (P, nj):
+            raise ValueError(f"controller returned torques of shape {u.shape}; expected {(P, nj)}")
         bad_u = ~np.all(np.isfinite(u), axis=1) & alive
         u = np.where(alive[:, None] & ~bad_u[:, None], u, 0.0)
         if disturbance is None:
             plant.step_into(x, np.ascontiguousarray(u), nxt)
         else:
-            d = _checked("disturbance", disturbance.torque(k, k * Ts, P), P, 2)
+            d = _checked("disturbance", disturbance.torque(k, k * Ts, P), P, nj)
             plant.step_into(x, np.ascontiguousarray(u + d), nxt)
         left = alive & ~bad_u & ~np.all(np.isfinite(nxt) & (np.abs(nxt) <= bounds), axis=1)
         if bad_u.any() or left.any():
@@ -351,6 +362,16 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     t = np.arange(K + 1) * Ts
     return Response(t=t, x=X, u=U, r=R[:K + 1].copy(), diverged=diverged_at >= 0, diverged_at=diverged_at,
                     failed=failed_at >= 0, failed_at=failed_at)
+
+
+def plant_joints(plant) -> int:
+    """Number of joints of a closed-loop plant: 2 for a :class:`~tsompc.plant.Plant`, ``plant.n_joints`` for a
+    :class:`tsompc.robots.RobotPlant`; ``ValueError`` for anything else."""
+    if isinstance(plant, Plant):
+        return 2
+    if type(plant).__name__ == "RobotPlant" and isinstance(getattr(plant, "n_joints", None), int):
+        return plant.n_joints
+    raise ValueError(f"plant must be a tsompc.plant.Plant or a tsompc.robots.RobotPlant; got {type(plant).__name__}")
 
 
 def check_controller(controller) -> tuple[int, int]:
