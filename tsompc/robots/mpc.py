@@ -1,0 +1,877 @@
+"""LPV-MPC (Eq 2-6) for an n-joint robot with gravity: a CVXPY reference and a compiled engine.
+
+    mpc = RobotMPC(robot, Q, R)                    # Q (2n,) or (P, 2n), R (n,) or (P, n)
+    u = mpc.control(x, r)                          # x (P, 2n), r (Hp + 1, 2n) -> u (P, n)
+    resp = mpc.simulate(RobotPlant(robot), robot_step(robot))     # the closed loop, compiled
+    ref = CvxpyRobotMPC(robot, Q, R)               # the same problem in CVXPY (Clarabel)
+
+The LPV form of Eq 2 for ``n`` joints.  With ``x = [q, qd]`` the dynamics
+``M(q) qdd + C(q, qd) qd + g(q) = u`` are ``xdot = A(x) x + B(x) (u - g(q))`` with
+``A = [[0, I], [0, -M^-1 C]]`` and ``B = [[0], [M^-1]]``.  At sample ``k`` the controller freezes
+``A``, ``B`` and ``g`` at the measured state and discretises exactly (zero-order hold, Eq 3):
+``x_{i+1} = A_d x_i + B_d (u_i - g_k)``.  Eq 6 becomes
+
+.. math::
+
+    \\min_U \\sum_{i=1}^{H_p} (x_i - r_i)^\\top Q (x_i - r_i)
+        + \\sum_{i=0}^{H_p-1} (u_i - u_c)^\\top R (u_i - u_c)
+    \\quad\\text{s.t.}\\quad -u_{max} \\le u_i \\le u_{max}\\ \\text{(per joint)},
+
+with the torque ``u`` itself the decision variable (so the robot's per-joint limits are a plain
+box) and ``u_c`` the torque the input weight is centred on.  How gravity enters is the
+``gravity`` argument (:data:`GRAVITY_MODES`):
+
+* ``"feedforward"`` (default): ``u_c = g(q_k)``.  This *is* gravity feed-forward with the LPV
+  model on the rest: with ``u = g(q_k) + v`` the model is ``x_{i+1} = A_d x_i + B_d v_i``, the
+  input weight penalises ``v`` and the box on ``v`` is the robot's box shifted by ``g(q_k)``; a
+  set point at rest is an equilibrium of the predicted motion at zero cost for any ``R``.
+* ``"affine"``: ``u_c = 0``: gravity an affine term ``-B_d g_k`` of the prediction model, the
+  input weight on the whole torque.  With ``R > 0`` the optimum trades holding torque against
+  angle error, so the loop settles off its set point.
+* ``"ignore"``: the model has no gravity (``g_k = 0``, ``u_c = 0``): the paper's LPV model applied
+  as printed to a robot under gravity.
+
+``benchmarks/robots_step.py --gravity`` runs the experiment that chose the default (the
+steady-state error of the three on the UR5 under gravity); see the report of issue 14.
+
+The engine condenses Eq 6 into a box QP in ``n Hp`` torques, ``H = Gamma^T Q Gamma + R``,
+``g = Gamma^T Q (free - r) - R u_c`` with the free response ``free_i = A_d free_{i-1} - B_d g_k``,
+and solves it exactly with the primal active-set method of :mod:`tsompc.condensed`, here with
+per-variable bounds.  ``M``, ``C`` and ``g`` come from the compiled fast path
+(:mod:`tsompc.robots.fast`); ``A_d``, ``B_d`` from the ``phi`` functions of ``Z = -Ts M^-1 C``:
+``A_d = [[I, Ts phi_1(Z)], [0, e^Z]]``, ``B_d = [[Ts^2 phi_2(Z)], [Ts phi_1(Z)]] M^-1``.  The
+CVXPY reference takes M, C and g from pinocchio and ``A_d``, ``B_d`` from
+:func:`tsompc.lpv.discretize` (SciPy's ``expm``), so the two share no code but the problem.
+
+Only the exact zero-order-hold discretisation is offered here (the paper's variants of Eq 3 are
+studied on the two-link arm, :mod:`tsompc.condensed`, which stays the engine of the paper's case).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .._validation import finite_array, positive_int, positive_scalar, sample_time
+from ..arm import TORQUE_LIMIT
+from ..closed_loop import Response, loop_samples
+from ..mpc import CLARABEL_OPTIONS, MAX_HORIZON, MAX_WEIGHT, MPCSolverError
+from ..trajectories import Trajectory
+from .fast import _terms, workspace as _dyn_workspace
+from .model import Robot
+from .plant import RobotPlant, chain_arrays, robot_dopri_zoh
+
+__all__ = ["RobotMPC", "CvxpyRobotMPC", "GRAVITY_MODES", "robot_mpc_design", "robot_model_matrices",
+           "robot_step", "torque_limits"]
+
+#: How the MPC treats gravity (see the module docstring).
+GRAVITY_MODES = ("feedforward", "affine", "ignore")
+
+_OK, _MAXITER, _NOT_PD = 0, 1, 2
+_PIVOT_TOL = 1e-13
+_LAMBDA_TOL = 1e-11
+_MAX_ITER = 200
+
+
+def torque_limits(robot: Robot, u_max=None) -> np.ndarray:
+    """Per-joint torque bounds (n,): the robot's effort limits, or ``u_max`` (a number or (n,)) in
+    ``(0, TORQUE_LIMIT]`` N m; ``ValueError`` naming ``u_max`` otherwise."""
+    n = robot.dof
+    if u_max is None:
+        return np.ascontiguousarray(robot.u_max, dtype=float)
+    u = finite_array("u_max", u_max)
+    if u.ndim == 0:
+        u = np.full(n, float(u))
+    if u.shape != (n,):
+        raise ValueError(f"u_max must be a number or one bound per joint, shape ({n},); got shape {u.shape}")
+    if np.any(u <= 0) or np.any(u > TORQUE_LIMIT):
+        raise ValueError(f"u_max must lie in (0, {TORQUE_LIMIT:g}] N m for every joint; got {u.tolist()}")
+    return np.ascontiguousarray(u)
+
+
+def robot_mpc_design(robot, Q, R, horizon, Ts, u_max, gravity):
+    """Validate a design; returns ``(Q (P, 2n), R (P, n), horizon, Ts, u_max (n,), gravity, P)``."""
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot must be a tsompc.robots.Robot; got {type(robot).__name__}")
+    n = robot.dof
+    Q = finite_array("Q", Q, (2 * n,))
+    R = finite_array("R", R, (n,))
+    for name, w in (("Q", Q), ("R", R)):
+        if w.ndim > 2:
+            raise ValueError(f"{name} must have shape ({w.shape[-1]},) or (P, {w.shape[-1]}); got {w.shape}")
+        if np.any(w > MAX_WEIGHT):
+            raise ValueError(f"{name} must be at most MAX_WEIGHT = {MAX_WEIGHT:g} in every entry; got {w.tolist()!r}")
+    if np.any(Q <= 0):
+        raise ValueError(f"Q (the diagonal of the state weight, 2n = {2 * n} entries) must be > 0 in every entry; "
+                         f"got {Q.tolist()!r}")
+    if np.any(R < 0):
+        raise ValueError(f"R (the diagonal of the input weight, n = {n} entries) must be >= 0; got {R.tolist()!r}")
+    sizes = {s for s in (Q.shape[0] if Q.ndim == 2 else 1, R.shape[0] if R.ndim == 2 else 1) if s != 1}
+    if len(sizes) > 1:
+        raise ValueError(f"Q and R disagree on the number of agents: {sorted(sizes)}")
+    P = sizes.pop() if sizes else 1
+    Q = np.ascontiguousarray(np.broadcast_to(Q.reshape(-1, 2 * n), (P, 2 * n)))
+    R = np.ascontiguousarray(np.broadcast_to(R.reshape(-1, n), (P, n)))
+    horizon = positive_int("horizon", horizon)
+    if horizon > MAX_HORIZON:
+        raise ValueError(f"horizon must be an integer in [1, {MAX_HORIZON}] (MAX_HORIZON); got {horizon}")
+    Ts = sample_time(Ts)
+    if gravity not in GRAVITY_MODES:
+        raise ValueError(f"gravity must be one of {GRAVITY_MODES}; got {gravity!r}")
+    return Q, R, horizon, Ts, torque_limits(robot, u_max), gravity, P
+
+
+def _window(robot, x, r, P, horizon):
+    n2 = 2 * robot.dof
+    x = finite_array("x", x, (n2,))
+    if x.ndim == 1:
+        x = x[None, :]
+    if x.shape != (P, n2):
+        raise ValueError(f"x has the wrong shape; expected ({P}, {n2}), got {x.shape}")
+    r = finite_array("r", r, (n2,))
+    if r.shape != (horizon + 1, n2):
+        raise ValueError(f"r has the wrong shape; expected ({horizon + 1}, {n2}) (the reference from k to "
+                         f"k + horizon), got {r.shape}")
+    return np.ascontiguousarray(x), np.ascontiguousarray(r)
+
+
+def robot_step(robot: Robot, amplitude=1.0) -> Trajectory:
+    """The paper's step for a robot: every joint from its start ``robot.q0`` to ``q0 + amplitude``
+    (a number or one per joint, rad) at ``t = 0``, zero rate and acceleration."""
+    n = robot.dof
+    amp = finite_array("amplitude", amplitude)
+    amp = np.full(n, float(amp)) if amp.ndim == 0 else amp
+    if amp.shape != (n,):
+        raise ValueError(f"amplitude must be a number or one per joint, shape ({n},); got {amp.shape}")
+    target = robot.q0 + amp
+    bad = (target < robot.q_min) | (target > robot.q_max)
+    if bad.any():
+        raise ValueError(f"amplitude takes joints {np.flatnonzero(bad).tolist()} beyond their position limits")
+
+    def fn(t):
+        z = np.zeros(t.shape + (n,))
+        return z + target, z.copy(), z.copy()
+    return Trajectory(f"step {robot.name}", fn)
+
+
+# --------------------------------------------------------------------------------------
+# compiled pieces
+@numba.njit(cache=True)
+def _matmul(A, B, out):
+    n, m, p = A.shape[0], A.shape[1], B.shape[1]
+    for i in range(n):
+        for j in range(p):
+            s = 0.0
+            for k in range(m):
+                s += A[i, k] * B[k, j]
+            out[i, j] = s
+
+
+@numba.njit(cache=True)
+def _phi012(Z, P0, P1, P2, W, T):
+    """``P0 = e^Z``, ``P1 = phi_1(Z)``, ``P2 = phi_2(Z)`` of an n x n matrix (scaling and squaring, as
+    :func:`tsompc.condensed._phi012`)."""
+    n = Z.shape[0]
+    nrm = 0.0
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += abs(Z[i, j])
+        nrm = max(nrm, s)
+    sq = 0
+    while nrm > 0.25 and sq < 1000:
+        nrm *= 0.5
+        sq += 1
+    sc = 0.5 ** sq
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = Z[i, j] * sc
+    K = 10
+    c = 1.0
+    for j in range(2, K + 3):
+        c /= j
+    for i in range(n):
+        for j in range(n):
+            P2[i, j] = c if i == j else 0.0
+    for j in range(K - 1, -1, -1):
+        c *= j + 3
+        _matmul(W, P2, T)
+        for a in range(n):
+            for b in range(n):
+                P2[a, b] = T[a, b] + (c if a == b else 0.0)
+    _matmul(W, P2, P1)
+    for a in range(n):
+        P1[a, a] += 1.0
+    _matmul(W, P1, P0)
+    for a in range(n):
+        P0[a, a] += 1.0
+    for _ in range(sq):
+        _matmul(P0, P2, T)
+        for a in range(n):
+            for b in range(n):
+                P2[a, b] = 0.25 * (T[a, b] + P1[a, b] + P2[a, b])
+        _matmul(P0, P1, T)
+        for a in range(n):
+            for b in range(n):
+                P1[a, b] = 0.5 * (T[a, b] + P1[a, b])
+        _matmul(P0, P0, T)
+        for a in range(n):
+            for b in range(n):
+                P0[a, b] = T[a, b]
+
+
+@numba.njit(cache=True)
+def _model_ws(n):
+    return (_dyn_workspace(n), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)),
+            np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)))
+
+
+@numba.njit(cache=True)
+def _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
+    """``Ad`` (2n, 2n), ``Bd`` (2n, n), the affine term ``w = -Bd g_k`` (2n,) and ``g_k`` (n,) of the
+    model frozen at ``x`` (``g_k = 0`` for ``mode == 2``, "ignore").  False if M is not PD."""
+    dws, M, C, Minv, Z, P0, P1, P2, W, T = mws
+    n = dyn.shape[0]
+    _terms(dyn, grav, x[:n], x[n:], M, C, gk, dws)
+    if mode == 2:
+        for i in range(n):
+            gk[i] = 0.0
+    # Cholesky of M (lower, in W), then Minv column by column
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = M[i, j]
+    for k in range(n):
+        d = W[k, k]
+        for j in range(k):
+            d -= W[k, j] * W[k, j]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        W[k, k] = d
+        for i in range(k + 1, n):
+            t = W[i, k]
+            for j in range(k):
+                t -= W[i, j] * W[k, j]
+            W[i, k] = t / d
+    for c in range(n):
+        for i in range(n):
+            t = 1.0 if i == c else 0.0
+            for j in range(i):
+                t -= W[i, j] * Minv[j, c]
+            Minv[i, c] = t / W[i, i]
+        for i in range(n - 1, -1, -1):
+            t = Minv[i, c]
+            for j in range(i + 1, n):
+                t -= W[j, i] * Minv[j, c]
+            Minv[i, c] = t / W[i, i]
+    _matmul(Minv, C, T)
+    for i in range(n):
+        for j in range(n):
+            Z[i, j] = -Ts * T[i, j]
+    _phi012(Z, P0, P1, P2, W, T)
+    for i in range(2 * n):
+        for j in range(2 * n):
+            Ad[i, j] = 0.0
+    for i in range(n):
+        Ad[i, i] = 1.0
+        for j in range(n):
+            Ad[i, n + j] = Ts * P1[i, j]
+            Ad[n + i, n + j] = P0[i, j]
+    _matmul(P2, Minv, T)
+    _matmul(P1, Minv, W)
+    for i in range(n):
+        for j in range(n):
+            Bd[i, j] = Ts * Ts * T[i, j]
+            Bd[n + i, j] = Ts * W[i, j]
+    for i in range(2 * n):
+        s = 0.0
+        for j in range(n):
+            s += Bd[i, j] * gk[j]
+        w[i] = -s
+    return True
+
+
+@numba.njit(cache=True)
+def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn):
+    """``H`` (N, N) and ``g`` (N,) of the condensed QP, ``N = n Hp``; see the module docstring."""
+    Hp = G.shape[0]
+    nx, nu = Bd.shape
+    for a in range(nx):
+        for b in range(nu):
+            G[0, a, b] = Bd[a, b]
+    for m in range(1, Hp):
+        for a in range(nx):
+            for b in range(nu):
+                s = 0.0
+                for c in range(nx):
+                    s += Ad[a, c] * G[m - 1, c, b]
+                G[m, a, b] = s
+    for m in range(Hp):
+        for a in range(nx):
+            for b in range(nu):
+                QG[m, a, b] = q[a] * G[m, a, b]
+    for d in range(Hp):
+        for a in range(nu):
+            for b in range(nu):
+                S[a, b] = 0.0
+        for T in range(Hp - d):
+            for a in range(nu):
+                for b in range(nu):
+                    s = 0.0
+                    for c in range(nx):
+                        s += G[T + d, c, a] * QG[T, c, b]
+                    S[a, b] += s
+            j = Hp - 1 - d - T
+            l = j + d
+            for a in range(nu):
+                for b in range(nu):
+                    v = S[a, b] if (d > 0 or a <= b) else S[b, a]
+                    H[j * nu + a, l * nu + b] = v
+                    H[l * nu + b, j * nu + a] = v
+    for j in range(Hp):
+        for a in range(nu):
+            H[j * nu + a, j * nu + a] += rw[a]
+    for k in range(Hp * nu):
+        g[k] = 0.0
+    for a in range(nx):
+        xf[a] = x[a]
+    for i in range(1, Hp + 1):
+        for a in range(nx):
+            s = w[a]
+            for c in range(nx):
+                s += Ad[a, c] * xf[c]
+            xn[a] = s
+        for a in range(nx):
+            xf[a] = xn[a]
+            xn[a] = q[a] * (xf[a] - r[i, a])
+        for j in range(i):
+            m = i - 1 - j
+            for b in range(nu):
+                s = 0.0
+                for a in range(nx):
+                    s += G[m, a, b] * xn[a]
+                g[j * nu + b] += s
+    for j in range(Hp):
+        for a in range(nu):
+            g[j * nu + a] -= rw[a] * uc[a]
+
+
+@numba.njit(cache=True)
+def _chol_solve(H, idx, nf, rhs, W, y):
+    """Solve ``H[idx, idx] y = rhs`` by Cholesky (as :func:`tsompc.condensed._chol_solve`); False if not PD."""
+    for a in range(nf):
+        ia = idx[a]
+        for b in range(a, nf):
+            W[a, b] = H[ia, idx[b]]
+    for k in range(nf):
+        d = W[k, k]
+        if not d > _PIVOT_TOL * H[idx[k], idx[k]]:
+            return False
+        d = np.sqrt(d)
+        W[k, k] = d
+        inv = 1.0 / d
+        for j in range(k + 1, nf):
+            W[k, j] *= inv
+        for i in range(k + 1, nf):
+            f = W[k, i]
+            for j in range(i, nf):
+                W[i, j] -= f * W[k, j]
+    for a in range(nf):
+        y[a] = rhs[a]
+    for k in range(nf):
+        y[k] /= W[k, k]
+        yk = y[k]
+        for j in range(k + 1, nf):
+            y[j] -= W[k, j] * yk
+    for a in range(nf - 1, -1, -1):
+        s = y[a]
+        for j in range(a + 1, nf):
+            s -= W[a, j] * y[j]
+        y[a] = s / W[a, a]
+    return True
+
+
+@numba.njit(cache=True)
+def _clip_state(x, lo, hi, state):
+    clipped = False
+    for i in range(x.shape[0]):
+        if x[i] >= hi[i]:
+            x[i] = hi[i]
+            state[i] = 1
+            clipped = True
+        elif x[i] <= lo[i]:
+            x[i] = lo[i]
+            state[i] = -1
+            clipped = True
+        else:
+            state[i] = 0
+    return clipped
+
+
+@numba.njit(cache=True)
+def _box_qp(H, g, lo, hi, x, state, max_iter, idx, rhs, L, y, bidx):
+    """The primal active-set method of :func:`tsompc.condensed._box_qp` for ``lo <= x <= hi``."""
+    n = g.shape[0]
+    hmax = 0.0
+    gmax = 0.0
+    bmax = 0.0
+    for i in range(n):
+        hmax = max(hmax, abs(H[i, i]))
+        gmax = max(gmax, abs(g[i]))
+        bmax = max(bmax, abs(lo[i]), abs(hi[i]))
+    lam_tol = _LAMBDA_TOL * (gmax + hmax * bmax)
+    for it in range(max_iter):
+        nf = 0
+        nb = 0
+        for i in range(n):
+            if state[i] == 0:
+                idx[nf] = i
+                nf += 1
+            else:
+                bidx[nb] = i
+                nb += 1
+        if nf > 0:
+            for a in range(nf):
+                i = idx[a]
+                s = g[i]
+                for b in range(nb):
+                    s += H[i, bidx[b]] * x[bidx[b]]
+                rhs[a] = -s
+            if not _chol_solve(H, idx, nf, rhs, L, y):
+                return _NOT_PD, it + 1
+            alpha = 1.0
+            block = -1
+            side = 0
+            for a in range(nf):
+                i = idx[a]
+                p = y[a] - x[i]
+                if p > 0.0:
+                    t = (hi[i] - x[i]) / p
+                elif p < 0.0:
+                    t = (lo[i] - x[i]) / p
+                else:
+                    continue
+                if t < alpha:
+                    alpha = t
+                    block = a
+                    side = 1 if p > 0.0 else -1
+            if block >= 0:
+                for a in range(nf):
+                    i = idx[a]
+                    x[i] += alpha * (y[a] - x[i])
+                    if x[i] >= hi[i]:
+                        x[i] = hi[i]
+                        state[i] = 1
+                    elif x[i] <= lo[i]:
+                        x[i] = lo[i]
+                        state[i] = -1
+                i = idx[block]
+                x[i] = hi[i] if side > 0 else lo[i]
+                state[i] = side
+                continue
+            for a in range(nf):
+                x[idx[a]] = min(hi[idx[a]], max(lo[idx[a]], y[a]))
+        worst = -lam_tol
+        release = -1
+        for b in range(nb):
+            i = bidx[b]
+            s = g[i]
+            for j in range(n):
+                s += H[i, j] * x[j]
+            lam = s if state[i] < 0 else -s
+            if lam < worst:
+                worst = lam
+                release = i
+        if release < 0:
+            return _OK, it + 1
+        state[release] = 0
+    return _MAXITER, max_iter
+
+
+@numba.njit(cache=True)
+def _workspace(n, Hp):
+    nx = 2 * n
+    N = n * Hp
+    return (_model_ws(n), np.empty((nx, nx)), np.empty((nx, n)), np.empty(nx), np.empty(n), np.empty((Hp, nx, n)),
+            np.empty((Hp, nx, n)), np.empty((n, n)), np.empty((N, N)), np.empty(N), np.empty(nx), np.empty(nx),
+            np.empty(N), np.empty(N, np.int8), np.empty(N, np.int64), np.empty(N), np.empty((N, N)), np.empty(N),
+            np.empty(N), np.empty(N, np.int64), np.empty(N), np.empty(N))
+
+
+@numba.njit(cache=True)
+def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_warm, plan, ws):
+    """One MPC solve: model, condensing, QP; writes the plan (n Hp,) and returns (status, iterations)."""
+    mws, Ad, Bd, w, gk, G, QG, S, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
+    n = dyn.shape[0]
+    N = g.shape[0]
+    if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
+        return _NOT_PD, 0
+    uc = gk if mode == 0 else np.zeros(n)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn)
+    for i in range(N):
+        hi[i] = umax[i % n]
+        lo[i] = -hi[i]
+    if has_warm:
+        for i in range(N - n):
+            xs[i] = warm[i + n]
+        for i in range(N - n, N):
+            xs[i] = warm[i]
+        _clip_state(xs, lo, hi, st)
+        status, it = _box_qp(H, g, lo, hi, xs, st, max_iter, idx, rhs, L, y, bidx)
+    else:
+        for i in range(N):
+            idx[i] = i
+            rhs[i] = -g[i]
+        if not _chol_solve(H, idx, N, rhs, L, y):
+            return _NOT_PD, 0
+        for i in range(N):
+            xs[i] = y[i]
+        if _clip_state(xs, lo, hi, st):
+            status, it = _box_qp(H, g, lo, hi, xs, st, max_iter, idx, rhs, L, y, bidx)
+        else:
+            status, it = _OK, 1
+    for i in range(N):
+        plan[i] = xs[i]
+    return status, it
+
+
+@numba.njit(cache=True)
+def _solve_batch(dyn, grav, x, r, Q, R, Ts, mode, umax, max_iter, warm, has_warm, plans, status, iters):
+    n = dyn.shape[0]
+    ws = _workspace(n, r.shape[0] - 1)
+    for k in range(x.shape[0]):
+        s, it = _solve_agent(dyn, grav, x[k], r, Q[k], R[k], Ts, mode, umax, max_iter, warm[k], has_warm[k],
+                             plans[k], ws)
+        status[k] = s
+        iters[k] = it
+
+
+@numba.njit(cache=True)
+def _model_batch(dyn, grav, x, Ts, mode, Ad, Bd, w, gk):
+    mws = _model_ws(dyn.shape[0])
+    ok = True
+    for k in range(x.shape[0]):
+        ok &= _discrete_model(dyn, grav, x[k], Ts, mode, Ad[k], Bd[k], w[k], gk[k], mws)
+    return ok
+
+
+@numba.njit(cache=True)
+def _simulate(dyn, grav, pdyn, pgrav, Rref, x0, Q, R, Ts, mode, umax, max_iter, use_warm, nan_on_failure, rtol,
+              atol, max_substeps, K, bounds, X, U, diverged_at, failed_at, status_out):
+    """The closed loop of :func:`tsompc.closed_loop.simulate` with this engine and a RobotPlant, compiled
+    (as :func:`tsompc.condensed._simulate`)."""
+    P = x0.shape[0]
+    n = dyn.shape[0]
+    nx = 2 * n
+    Hp = Rref.shape[0] - K - 1
+    N = n * Hp
+    ws = _workspace(n, Hp)
+    x = x0.copy()
+    nxt = np.empty_like(x)
+    u = np.empty((P, n))
+    plans = np.zeros((P, N))
+    alive = np.ones(P, dtype=np.bool_)
+    warm = np.zeros(P, dtype=np.bool_)
+    bad_u = np.zeros(P, dtype=np.bool_)
+    hstep = np.full(P, Ts)
+    substeps = 0
+    total_it = 0
+    for p in range(P):
+        X[p, 0] = x[p]
+        status_out[p] = 0
+        diverged_at[p] = -1
+        failed_at[p] = -1
+    for k in range(K):
+        r = Rref[k:k + Hp + 1]
+        for p in range(P):
+            s, it = _solve_agent(dyn, grav, x[p], r, Q[p], R[p], Ts, mode, umax, max_iter, plans[p], warm[p],
+                                 plans[p], ws)
+            total_it += it
+            warm[p] = use_warm and s == _OK
+            if s != _OK:
+                if status_out[p] == 0:
+                    status_out[p] = s
+                if not nan_on_failure:
+                    return substeps, total_it
+                for j in range(n):
+                    u[p, j] = np.nan
+            else:
+                for j in range(n):
+                    u[p, j] = plans[p, j]
+        for p in range(P):
+            fin = True
+            for j in range(n):
+                fin = fin and np.isfinite(u[p, j])
+            bad_u[p] = alive[p] and not fin
+            if not alive[p] or bad_u[p]:
+                for j in range(n):
+                    u[p, j] = 0.0
+        substeps += robot_dopri_zoh(pdyn, pgrav, x, u, Ts, rtol, atol, max_substeps, hstep, nxt)
+        for p in range(P):
+            if alive[p]:
+                if bad_u[p]:
+                    failed_at[p] = k + 1
+                    alive[p] = False
+                else:
+                    ok = True
+                    for j in range(nx):
+                        if not (np.isfinite(nxt[p, j]) and abs(nxt[p, j]) <= bounds[j]):
+                            ok = False
+                    if not ok:
+                        diverged_at[p] = k + 1
+                        alive[p] = False
+            if alive[p]:
+                for j in range(nx):
+                    x[p, j] = nxt[p, j]
+            for j in range(n):
+                U[p, k, j] = u[p, j]
+            for j in range(nx):
+                X[p, k + 1, j] = x[p, j]
+    return substeps, total_it
+
+
+def _raise_status(status, max_iter):
+    bad = np.flatnonzero(status != _OK)
+    if bad.size == 0:
+        return
+    p = int(bad[0])
+    if status[p] == _MAXITER:
+        raise MPCSolverError(f"the active-set QP solver of agent {p} hit its iteration cap max_iter = {max_iter} "
+                             "without proving optimality; no move is returned")
+    raise MPCSolverError(f"the condensed Hessian of agent {p} is not positive definite to working precision")
+
+
+# --------------------------------------------------------------------------------------
+class RobotMPC:
+    """LPV-MPC of Eq 4-6 for an n-joint robot, condensed and solved by a compiled active-set method.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the robot (the plant may differ, e.g. by its payload).
+    Q : array_like, shape (2n,) or (P, 2n)
+        Diagonal of the state weight (angles then rates), entries in ``(0, MAX_WEIGHT]``.
+    R : array_like, shape (n,) or (P, n)
+        Diagonal of the input weight, entries in ``[0, MAX_WEIGHT]``.
+    horizon : int, optional
+        ``Hp`` (default 10).
+    Ts : float, optional
+        Sampling period in s (default 0.01).
+    u_max : float or array_like (n,), optional
+        Per-joint torque bounds in N m (default: the robot's effort limits, ``robot.u_max``).
+    gravity : {"feedforward", "affine", "ignore"}, optional
+        How gravity enters (module docstring; default "feedforward").
+    max_iter, warm_start, on_failure
+        As for :class:`tsompc.condensed.CondensedMPC`.
+    """
+
+    def __init__(self, robot: Robot, Q, R, horizon: int = 10, Ts: float = 0.01, u_max=None,
+                 gravity: str = "feedforward", max_iter: int = _MAX_ITER, warm_start: bool = True,
+                 on_failure: str = "raise"):
+        (self.Q, self.R, self.horizon, self.Ts, self.u_max, self.gravity,
+         self.n_agents) = robot_mpc_design(robot, Q, R, horizon, Ts, u_max, gravity)
+        self.robot = robot
+        self.n_joints = robot.dof
+        self.preview = self.horizon
+        self.max_iter = positive_int("max_iter", max_iter)
+        if on_failure not in ("raise", "nan"):
+            raise ValueError(f"on_failure must be 'raise' or 'nan'; got {on_failure!r}")
+        self.on_failure = on_failure
+        self.warm_start = bool(warm_start)
+        self._mode = GRAVITY_MODES.index(gravity)
+        self._dyn, self._grav = robot.dyn, robot.grav
+        self.n_solves = 0
+        self.n_iterations = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plans kept for warm starts."""
+        self._plans = np.zeros((self.n_agents, self.n_joints * self.horizon))
+        self._has_warm = np.zeros(self.n_agents, dtype=np.bool_)
+
+    def _solve(self, x, r, has_warm):
+        P = self.n_agents
+        plans = np.empty((P, self.n_joints * self.horizon))
+        status = np.empty(P, np.int64)
+        iters = np.empty(P, np.int64)
+        _solve_batch(self._dyn, self._grav, x, r, self.Q, self.R, self.Ts, self._mode, self.u_max, self.max_iter,
+                     self._plans, has_warm, plans, status, iters)
+        self.n_solves += P
+        self.n_iterations += int(iters.sum())
+        failed = status != _OK
+        if failed.any():
+            if self.on_failure == "raise":
+                _raise_status(status, self.max_iter)
+            plans[failed] = np.nan
+        return plans
+
+    def plan(self, x, r) -> np.ndarray:
+        """Optimal torque sequences (P, horizon, n) from a cold start; ``x`` (P, 2n), ``r`` (Hp + 1, 2n)."""
+        x, r = _window(self.robot, x, r, self.n_agents, self.horizon)
+        plans = self._solve(x, r, np.zeros(self.n_agents, dtype=np.bool_))
+        return plans.reshape(self.n_agents, self.horizon, self.n_joints)
+
+    def control(self, x, r, a=None) -> np.ndarray:
+        """First moves ``u(k)`` (P, n) (closed-loop protocol; ``a`` is unused)."""
+        x, r = _window(self.robot, x, r, self.n_agents, self.horizon)
+        plans = self._solve(x, r, self._has_warm if self.warm_start else np.zeros(self.n_agents, dtype=np.bool_))
+        ok = np.all(np.isfinite(plans), axis=1)
+        self._plans[ok] = plans[ok]
+        self._has_warm = ok
+        return plans[:, :self.n_joints].copy()
+
+    def model(self, x):
+        """``Ad`` (P, 2n, 2n), ``Bd`` (P, 2n, n), ``w`` (P, 2n) and ``g_k`` (P, n) at the states ``x``."""
+        return robot_model_matrices(self.robot, x, self.Ts, self.gravity)
+
+    def simulate(self, plant: RobotPlant, reference: Trajectory, duration: float = 2.0, x0=None,
+                 q_bound: float = 100.0, qd_bound: float = 1000.0) -> Response:
+        """The closed loop of :func:`tsompc.closed_loop.simulate` compiled end to end (same result).
+
+        ``x0`` defaults to the robot's start state ``[q0, 0]`` (not zero, unlike the two-link loop).
+        """
+        duration = positive_scalar("duration", duration)
+        n = self.n_joints
+        bounds = np.array([positive_scalar("q_bound", q_bound)] * n + [positive_scalar("qd_bound", qd_bound)] * n)
+        P = self.n_agents
+        if not isinstance(plant, RobotPlant):
+            raise ValueError(f"plant must be a tsompc.robots.RobotPlant; got {type(plant).__name__}")
+        if plant.n_joints != n:
+            raise ValueError(f"plant has {plant.n_joints} joints but the controller's robot {n}")
+        if plant.n_plants not in (1, P):
+            raise ValueError(f"plant holds {plant.n_plants} robots but the controller drives {P} loops")
+        if abs(plant.Ts - self.Ts) > 1e-15 * self.Ts:
+            raise ValueError(f"plant.Ts = {plant.Ts} differs from the controller's Ts = {self.Ts}")
+        K = loop_samples(duration, self.Ts, P, self.horizon)
+        Rref, _ = reference.sample(self.Ts, K + self.horizon + 1)
+        if Rref.shape[1] != 2 * n:
+            raise ValueError(f"reference has {Rref.shape[1]} state columns; expected {2 * n}")
+        x = self.robot.x0 if x0 is None else x0
+        x = np.ascontiguousarray(np.broadcast_to(finite_array("x0", x, (2 * n,)), (P, 2 * n)), dtype=float)
+        X = np.empty((P, K + 1, 2 * n))
+        U = np.zeros((P, K, n))
+        diverged_at = np.full(P, -1)
+        failed_at = np.full(P, -1)
+        status = np.zeros(P, np.int64)
+        substeps, iters = _simulate(self._dyn, self._grav, plant._dyn, plant._grav, Rref, x, self.Q, self.R, self.Ts,
+                                    self._mode, self.u_max, self.max_iter, self.warm_start,
+                                    self.on_failure == "nan", plant.rtol, plant.atol, plant.max_substeps, K, bounds,
+                                    X, U, diverged_at, failed_at, status)
+        plant.n_substeps += int(substeps)
+        self.n_iterations += int(iters)
+        if self.on_failure == "raise" and np.any(status != _OK):
+            _raise_status(status, self.max_iter)
+        self.n_solves += P * K
+        t = np.arange(K + 1) * self.Ts
+        return Response(t=t, x=X, u=U, r=Rref[:K + 1].copy(), diverged=diverged_at >= 0, diverged_at=diverged_at,
+                        failed=failed_at >= 0, failed_at=failed_at)
+
+
+def robot_model_matrices(robot: Robot, x, Ts: float = 0.01, gravity: str = "feedforward"):
+    """The engine's compiled prediction model at the states ``x`` (..., 2n): ``Ad, Bd, w, g_k``."""
+    robot_mpc_design(robot, np.ones(2 * robot.dof), np.zeros(robot.dof), 1, Ts, None, gravity)
+    n = robot.dof
+    x = finite_array("x", x, (2 * n,))
+    lead = x.shape[:-1]
+    xf = np.ascontiguousarray(x.reshape(-1, 2 * n))
+    m = xf.shape[0]
+    Ad, Bd, w, gk = np.empty((m, 2 * n, 2 * n)), np.empty((m, 2 * n, n)), np.empty((m, 2 * n)), np.empty((m, n))
+    _model_batch(robot.dyn, robot.grav, xf, float(Ts), GRAVITY_MODES.index(gravity), Ad, Bd, w, gk)
+    return (Ad.reshape(lead + (2 * n, 2 * n)), Bd.reshape(lead + (2 * n, n)), w.reshape(lead + (2 * n,)),
+            gk.reshape(lead + (n,)))
+
+
+# --------------------------------------------------------------------------------------
+class CvxpyRobotMPC:
+    """The problem of :class:`RobotMPC` as one parameterised (DPP) CVXPY problem, solved by Clarabel:
+    the reference definition.  Same arguments (no ``max_iter``/``warm_start``/``on_failure``) plus
+    ``solver_options`` (overriding :data:`tsompc.mpc.CLARABEL_OPTIONS`).  The model comes from
+    pinocchio (:func:`tsompc.robots.mass_matrix`, ...) and :func:`tsompc.lpv.discretize`.
+    """
+
+    def __init__(self, robot: Robot, Q, R, horizon: int = 10, Ts: float = 0.01, u_max=None,
+                 gravity: str = "feedforward", solver_options: dict | None = None):
+        (self.Q, self.R, self.horizon, self.Ts, self.u_max, self.gravity,
+         self.n_agents) = robot_mpc_design(robot, Q, R, horizon, Ts, u_max, gravity)
+        self.robot = robot
+        self.n_joints = robot.dof
+        self.preview = self.horizon
+        self.solver_options = {**CLARABEL_OPTIONS, **(solver_options or {})}
+        self.n_solves = 0
+        self.problem = self._build()
+
+    def _build(self):
+        import cvxpy as cp
+
+        n, Hp = self.n_joints, self.horizon
+        nx = 2 * n
+        prm = {"Ad": cp.Parameter((nx, nx), name="Ad"), "Bd": cp.Parameter((nx, n), name="Bd"),
+               "w": cp.Parameter((nx, 1), name="w"), "uc": cp.Parameter((n, 1), name="uc"),
+               "x0": cp.Parameter(nx, name="x0"), "r": cp.Parameter((nx, Hp), name="r"),
+               "sqrt_Q": cp.Parameter(nx, nonneg=True, name="sqrt_Q"),
+               "sqrt_R": cp.Parameter(n, nonneg=True, name="sqrt_R")}
+        X = cp.Variable((nx, Hp + 1), name="X")
+        U = cp.Variable((n, Hp), name="U")
+        E = cp.Variable((nx, Hp), name="E")
+        V = cp.Variable((n, Hp), name="V")                      # V = U - u_c
+        ones = np.ones((1, Hp))
+        umax = self.u_max.reshape(n, 1) @ ones
+        cost = cp.sum_squares(cp.diag(prm["sqrt_Q"]) @ E) + cp.sum_squares(cp.diag(prm["sqrt_R"]) @ V)
+        constraints = [X[:, 0] == prm["x0"],
+                       X[:, 1:] == prm["Ad"] @ X[:, :-1] + prm["Bd"] @ U + prm["w"] @ ones,
+                       E == X[:, 1:] - prm["r"], V == U - prm["uc"] @ ones,
+                       -umax <= U, U <= umax]
+        self._params, self._U = prm, U
+        return cp.Problem(cp.Minimize(cost), constraints)
+
+    def reset(self) -> None:
+        """Nothing to forget (each sample is solved from scratch)."""
+
+    def model(self, x):
+        """``Ad, Bd, w, g_k`` of each agent frozen at its state, from pinocchio and SciPy."""
+        from ..lpv import discretize
+        from .model import coriolis_matrix, gravity_vector, mass_matrix
+
+        n = self.n_joints
+        x = finite_array("x", x, (2 * n,)).reshape(-1, 2 * n)
+        M = mass_matrix(self.robot, x[:, :n])
+        C = coriolis_matrix(self.robot, x[:, :n], x[:, n:])
+        g = gravity_vector(self.robot, x[:, :n]) if self.gravity != "ignore" else np.zeros((len(x), n))
+        Minv = np.linalg.inv(M)
+        A = np.zeros((len(x), 2 * n, 2 * n))
+        A[:, :n, n:] = np.eye(n)
+        A[:, n:, n:] = -Minv @ C
+        B = np.zeros((len(x), 2 * n, n))
+        B[:, n:] = Minv
+        Ad, Bd = discretize(A, B, self.Ts, "zoh")
+        w = -np.einsum("pij,pj->pi", Bd, g)
+        return Ad, Bd, w, g
+
+    def plan(self, x, r) -> np.ndarray:
+        """Optimal torque sequences (P, horizon, n); raises MPCSolverError unless Clarabel reports optimal."""
+        import cvxpy as cp
+
+        x, r = _window(self.robot, x, r, self.n_agents, self.horizon)
+        Ad, Bd, w, g = self.model(x)
+        prm = self._params
+        prm["r"].value = r[1:].T
+        out = np.empty((self.n_agents, self.horizon, self.n_joints))
+        for p in range(self.n_agents):
+            prm["Ad"].value, prm["Bd"].value, prm["x0"].value = Ad[p], Bd[p], x[p]
+            prm["w"].value = w[p][:, None]
+            prm["uc"].value = (g[p] if self.gravity == "feedforward" else np.zeros(self.n_joints))[:, None]
+            prm["sqrt_Q"].value, prm["sqrt_R"].value = np.sqrt(self.Q[p]), np.sqrt(self.R[p])
+            try:
+                self.problem.solve(solver=cp.CLARABEL, enforce_dpp=True, **self.solver_options)
+            except cp.error.SolverError as exc:
+                raise MPCSolverError(f"CVXPY/Clarabel failed on agent {p}: {exc}") from exc
+            self.n_solves += 1
+            if self.problem.status != cp.OPTIMAL:
+                raise MPCSolverError(f"the MPC problem of agent {p} was not solved to optimality: solver status "
+                                     f"{self.problem.status!r}")
+            out[p] = np.clip(self._U.value.T, -self.u_max, self.u_max)
+        return out
+
+    def control(self, x, r, a=None) -> np.ndarray:
+        """First moves ``u(k)`` (P, n) of :meth:`plan` (closed-loop protocol)."""
+        return self.plan(x, r)[:, 0, :].copy()
