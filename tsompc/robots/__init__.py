@@ -1,11 +1,25 @@
 """Beyond two links: n-joint robots (pinocchio models), their compiled dynamics, LPV-MPC and CTC.
 
-:mod:`~tsompc.robots.model` (:class:`Robot`, :func:`two_link`, :func:`ur5`, the pinocchio dynamics),
-:mod:`~tsompc.robots.fast` (the compiled fast path, checked against pinocchio).
+    robot = ur5(3)                                        # or two_link(), two_link(vertical=True), ur5(6)
+    plant = RobotPlant(robot)                             # accurate ZOH plant on the compiled dynamics
+    mpc = RobotMPC(robot, Q=[50] * 3 + [0.1] * 3, R=[0] * 3)   # gravity feed-forward, per-joint limits
+    resp = mpc.simulate(plant, robot_step(robot), duration=2.0)  # a tsompc.closed_loop.Response
+    resp = simulate(RobotCTC(robot, kp=[50] * 3, kd=[11] * 3), plant, robot_step(robot), x0=robot.x0)
+
+Modules: :mod:`~tsompc.robots.model` (:class:`Robot`, :func:`two_link`, :func:`ur5`, the pinocchio
+dynamics), :mod:`~tsompc.robots.fast` (the compiled fast path, checked against pinocchio),
+:mod:`~tsompc.robots.plant` (:class:`RobotPlant`), :mod:`~tsompc.robots.mpc` (:class:`RobotMPC`,
+:class:`CvxpyRobotMPC`, :func:`robot_step`), :mod:`~tsompc.robots.ctc` (:class:`RobotCTC`).
+pinocchio is imported when a robot is built.
 """
 
+from .ctc import RobotCTC
 from .model import (GRAVITY, ROBOTS, UR5_START, Robot, coriolis_matrix, example_robot_data_path,
                     forward_dynamics, gravity_vector, mass_matrix, robot_by_name, two_link, ur5)
+from .mpc import GRAVITY_MODES, CvxpyRobotMPC, RobotMPC, robot_model_matrices, robot_step, torque_limits
+from .plant import RobotPlant
 
 __all__ = ["Robot", "two_link", "ur5", "robot_by_name", "ROBOTS", "mass_matrix", "coriolis_matrix",
-           "gravity_vector", "forward_dynamics", "example_robot_data_path", "UR5_START", "GRAVITY"]
+           "gravity_vector", "forward_dynamics", "example_robot_data_path", "UR5_START", "GRAVITY",
+           "RobotPlant", "RobotMPC", "CvxpyRobotMPC", "GRAVITY_MODES", "robot_model_matrices", "robot_step",
+           "torque_limits", "RobotCTC"]
