@@ -1,0 +1,190 @@
+"""Cost of one agent-step of the n-joint LPV-MPC: the compiled engine against the CVXPY reference.
+
+    python benchmarks/robots_step.py            # full run (about 2 min on 2 busy cores, after compilation)
+    python benchmarks/robots_step.py --quick    # about 40 s
+
+In one run, for the paper's two-link arm (horizontal, no gravity), the UR5's first three joints and
+the full six-joint UR5 (both under gravity, gravity feed-forward), with the step of every joint by
++1 rad from the robot's start as reference, Hp = 10, Ts = 0.01 s and the accurate plant in the loop:
+
+* ``fast_us`` -- one closed-loop step of :class:`tsompc.robots.RobotMPC` (compiled loop, one design);
+* ``fast_pop_us`` -- the same per agent-step for a population of 30 designs;
+* ``cvxpy_us`` -- one closed-loop step of :class:`tsompc.robots.CvxpyRobotMPC` through
+  :func:`tsompc.closed_loop.simulate` (pinocchio model, SciPy ``expm``, CVXPY/Clarabel);
+* ``ratio`` = ``cvxpy_us / fast_us``; ``budget_Ts`` whether each fits the real-time budget
+  Ts = 10 000 us;
+* ``max_rel_diff`` -- the largest relative difference of the first moves of the two engines on
+  the states of the CVXPY closed loop.
+
+Then the paper's case on both engines: :class:`tsompc.condensed.CondensedMPC` (specialised,
+today's engine of the paper) against :class:`tsompc.robots.RobotMPC` on ``two_link()`` (general),
+same design, same closed loop, one design and a population of 30: ``general / specialised``.
+
+Then the gravity experiment that chose the default ``gravity="feedforward"``: the final angle
+error after 3 s (2 s with ``--quick``) of the step on the UR5 (3 and 6 joints) for the three
+modes and input weights R = 0, 1e-4, 1e-3 (Q = 50 on the angles, 0.1 on the rates).
+
+Timings are the shortest of several repetitions (the CVXPY loop: one run of its steps); the
+machine is shared, so read the ratios.  The last line
+printed is a JSON object with every number.  ``OPENBLAS_NUM_THREADS=1`` is set before NumPy is
+imported (SciPy's ``expm`` on tiny matrices is slower multi-threaded).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+TS = 0.01
+
+
+def _best(fn, repeats):
+    """The shortest of ``repeats`` timings of ``fn()``: on a shared machine the least disturbed one."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.min(times))
+
+
+def _design(n):
+    return np.r_[np.full(n, 50.0), np.full(n, 0.101)], np.full(n, 1e-4)
+
+
+def _population(n, P, seed=0):
+    rng = np.random.default_rng(seed)
+    qa, qv = rng.uniform(0.1, 50.0, (2, P))
+    Q = np.c_[np.repeat(qa[:, None], n, 1), np.repeat(qv[:, None], n, 1)]
+    R = rng.uniform(0.0, 1e-2, (P, n))
+    R[: P // 3] = 0.0
+    return Q, R
+
+
+def engines(names, duration, cvxpy_steps, repeats, P=30):
+    from tsompc.closed_loop import simulate
+    from tsompc.robots import CvxpyRobotMPC, RobotMPC, RobotPlant, robot_by_name, robot_step
+
+    rows = []
+    for name in names:
+        rob = robot_by_name(name)
+        n, plant, ref = rob.dof, RobotPlant(rob), robot_step(rob)
+        Q, R = _design(n)
+        fast = RobotMPC(rob, Q, R)
+        fast.simulate(plant, ref, duration=0.05)                              # compile
+        K = int(round(duration / TS))
+        t_fast = _best(lambda: fast.simulate(plant, ref, duration=duration), repeats) / K
+        Qp, Rp = _population(n, P)
+        pop = RobotMPC(rob, Qp, Rp, on_failure="nan")
+        t_pop = _best(lambda: pop.simulate(plant, ref, duration=duration), max(1, repeats // 2)) / (K * P)
+        cvx = CvxpyRobotMPC(rob, Q, R)
+        simulate(cvx, plant, ref, duration=2 * TS, x0=rob.x0)                 # compile the problem
+        t0 = time.perf_counter()
+        resp = simulate(cvx, plant, ref, duration=cvxpy_steps * TS, x0=rob.x0)
+        t_cvx = (time.perf_counter() - t0) / cvxpy_steps
+        X = resp.x[0, :-1]
+        uf = np.array([RobotMPC(rob, Q, R).plan(x, ref.sample(TS, fast.horizon + 1 + k)[0][k:])[0, 0]
+                       for k, x in enumerate(X)])
+        uc = resp.u[0]
+        rel = float((np.abs(uf - uc).max(axis=1) / np.maximum(np.abs(uc).max(axis=1), 1e-6)).max())
+        rows.append({"robot": name, "dof": n, "fast_us": t_fast * 1e6, "fast_pop_us": t_pop * 1e6,
+                     "cvxpy_us": t_cvx * 1e6, "ratio": t_cvx / t_fast, "fast_in_Ts": t_fast < TS,
+                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": cvxpy_steps})
+    return rows
+
+
+def paper_case(duration, repeats, P=30):
+    from tsompc.condensed import CondensedMPC
+    from tsompc.plant import Plant
+    from tsompc.robots import RobotMPC, RobotPlant, robot_step, two_link
+    from tsompc.trajectories import step
+
+    rob = two_link()
+    Q, R = _design(2)
+    Qp, Rp = _population(2, P)
+    out = {}
+    for label, (q, r) in (("single", (Q, R)), ("population", (Qp, Rp))):
+        old, new = CondensedMPC(q, r, on_failure="nan"), RobotMPC(rob, q, r, on_failure="nan")
+        args_old, args_new = (Plant(), step()), (RobotPlant(rob), robot_step(rob))
+        old.simulate(*args_old, duration=0.05)
+        new.simulate(*args_new, duration=0.05)
+        # interleave the two so that both see the same load on a shared machine
+        t_old, t_new = [], []
+        for _ in range(repeats):
+            t_old.append(_best(lambda: old.simulate(*args_old, duration=duration), 1))
+            t_new.append(_best(lambda: new.simulate(*args_new, duration=duration), 1))
+        steps = int(round(duration / TS)) * old.n_agents
+        a, b = np.min(t_old) / steps, np.min(t_new) / steps
+        diff = float(np.abs(old.simulate(*args_old, duration=duration).x
+                            - new.simulate(*args_new, duration=duration).x).max())
+        out[label] = {"specialised_us": a * 1e6, "general_us": b * 1e6, "general_over_specialised": b / a,
+                      "max_state_diff": diff}
+    return out
+
+
+def gravity_experiment(duration):
+    from tsompc.robots import GRAVITY_MODES, RobotMPC, RobotPlant, robot_by_name, robot_step
+
+    rows = []
+    for name in ("ur5-3", "ur5-6"):
+        rob = robot_by_name(name)
+        n, plant = rob.dof, RobotPlant(rob)
+        for Rv in (0.0, 1e-4, 1e-3):
+            for mode in GRAVITY_MODES:
+                resp = RobotMPC(rob, np.r_[np.full(n, 50.0), np.full(n, 0.1)], np.full(n, Rv),
+                                gravity=mode).simulate(plant, robot_step(rob), duration=duration)
+                e = np.abs(resp.error[0])
+                rows.append({"robot": name, "R": Rv, "gravity": mode, "final_error_rad": float(e[-1].max()),
+                             "error_at_1s_rad": float(e[int(round(1.0 / TS))].max()),
+                             "peak_torque_ratio": float((np.abs(resp.u[0]) / rob.u_max).max())})
+    return rows
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog="Prints tables, then one JSON line with every number.")
+    parser.add_argument("--quick", action="store_true", help="shorter runs, fewer repetitions (about 40 s)")
+    parser.add_argument("--no-gravity-experiment", action="store_true", help="skip the gravity experiment")
+    args = parser.parse_args(argv)
+    warnings.filterwarnings("ignore")
+    duration, cvx_steps, repeats = (0.5, 20, 3) if args.quick else (2.0, 60, 5)
+    names = ("two-link", "ur5-3", "ur5-6")
+    out = {"OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "Ts_us": TS * 1e6, "horizon": 10,
+           "quick": args.quick}
+    out["engines"] = engines(names, duration, cvx_steps, repeats)
+    print(f"Per agent-step cost, Hp = 10, real-time budget Ts = {TS * 1e6:.0f} us")
+    print(f"{'robot':10s} {'dof':>3s} {'fast us':>9s} {'pop30 us':>9s} {'cvxpy us':>10s} {'ratio':>7s} "
+          f"{'fast<Ts':>7s} {'cvxpy<Ts':>8s} {'max rel diff':>12s}")
+    for r in out["engines"]:
+        print(f"{r['robot']:10s} {r['dof']:3d} {r['fast_us']:9.1f} {r['fast_pop_us']:9.1f} {r['cvxpy_us']:10.0f} "
+              f"{r['ratio']:7.0f} {str(r['fast_in_Ts']):>7s} {str(r['cvxpy_in_Ts']):>8s} {r['max_rel_diff']:12.2e}")
+    out["paper_case"] = paper_case(duration, repeats)
+    print("\nThe paper's two-link arm: general engine (RobotMPC) against the specialised one (CondensedMPC)")
+    for label, r in out["paper_case"].items():
+        print(f"  {label:10s} specialised {r['specialised_us']:7.2f} us, general {r['general_us']:7.2f} us per "
+              f"agent-step: ratio {r['general_over_specialised']:.2f} (limit 1.3); max state diff "
+              f"{r['max_state_diff']:.1e}")
+    if not args.no_gravity_experiment:
+        out["gravity"] = gravity_experiment(2.0 if args.quick else 3.0)
+        print(f"\nGravity experiment: final |q_r - q| (rad, max over joints) after the step")
+        print(f"{'robot':7s} {'R':>7s} {'feedforward':>12s} {'affine':>12s} {'ignore':>12s}")
+        rows = out["gravity"]
+        for name in ("ur5-3", "ur5-6"):
+            for Rv in (0.0, 1e-4, 1e-3):
+                e = {r["gravity"]: r["final_error_rad"] for r in rows if r["robot"] == name and r["R"] == Rv}
+                print(f"{name:7s} {Rv:7.0e} {e['feedforward']:12.2e} {e['affine']:12.2e} {e['ignore']:12.2e}")
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()
