@@ -9,8 +9,12 @@ costs about 10 us for the UR5; the MPC needs M, C and g once per agent and sampl
 needs the forward dynamics at every stage of its integrator (7 a step), which from Python would
 dominate a closed loop.  These kernels are plain numba functions of the chain's parameters, read
 once from the pinocchio model, so that the MPC engine and the plant call them without leaving
-compiled code.  ``benchmarks/robots_step.py`` measures both; ``tests/test_robots.py`` checks them
-against pinocchio to 1e-10 on random states of every robot, payloads included.
+compiled code.  Measured on this machine class (2 shared cores, best of 5 over 2000 states):
+M, C and g together 0.9 / 1.2 / 2.3 us (two-link / UR5-3 / UR5-6) against 6.1 / 6.7 / 9.7 us for
+one Python call each of pinocchio's ``crba + computeCoriolisMatrix + computeGeneralizedGravity``;
+the forward dynamics 0.4 / 0.6 / 1.1 us against 3.7 / 4.1 / 5.2 us for ``pinocchio.aba``.
+``tests/test_robots.py`` checks them against pinocchio to 1e-10 on random states of every
+robot, payloads included (seen: 4e-15 for M, C, g; 4e-11 absolute for accelerations of order 1e4).
 
 Algorithm (world frame, spatial vectors ``[linear; angular]`` at the world origin, as in
 Featherstone's *Rigid Body Dynamics Algorithms*).  Forward kinematics gives each joint's motion

@@ -31,8 +31,12 @@ box) and ``u_c`` the torque the input weight is centred on.  How gravity enters 
 * ``"ignore"``: the model has no gravity (``g_k = 0``, ``u_c = 0``): the paper's LPV model applied
   as printed to a robot under gravity.
 
-``benchmarks/robots_step.py --gravity`` runs the experiment that chose the default (the
-steady-state error of the three on the UR5 under gravity); see the report of issue 14.
+The default was chosen by the experiment of ``benchmarks/robots_step.py``: the step of every
+joint by +1 rad on the UR5 under gravity, Q = 50 (angles) / 0.1 (rates), the final angle error
+after 3 s.  With R = 0 "feedforward" and "affine" are the same problem (both 2e-15 rad) and
+"ignore" stops 0.012 rad short (ur5-3; 0.013 rad ur5-6); with R = 1e-4 the errors are 1e-15,
+1.6e-3 and 0.06 rad, with R = 1e-3 5e-6 (still converging), 0.127 and 0.25 rad.  Only the
+feed-forward reading settles on the set point for every R, at no extra cost per step.
 
 The engine condenses Eq 6 into a box QP in ``n Hp`` torques, ``H = Gamma^T Q Gamma + R``,
 ``g = Gamma^T Q (free - r) - R u_c`` with the free response ``free_i = A_d free_{i-1} - B_d g_k``,
@@ -44,7 +48,9 @@ CVXPY reference takes M, C and g from pinocchio and ``A_d``, ``B_d`` from
 :func:`tsompc.lpv.discretize` (SciPy's ``expm``), so the two share no code but the problem.
 
 Only the exact zero-order-hold discretisation is offered here (the paper's variants of Eq 3 are
-studied on the two-link arm, :mod:`tsompc.condensed`, which stays the engine of the paper's case).
+studied on the two-link arm, :mod:`tsompc.condensed`, which stays the engine of the paper's case:
+on that arm this general engine gives the same closed loop to 3e-12 but costs 2.6-2.9 times as
+much per agent-step, beyond the 1.3x allowed, ``benchmarks/robots_step.py``).
 """
 
 from __future__ import annotations
