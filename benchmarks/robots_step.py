@@ -175,7 +175,7 @@ def main(argv=None):
               f"{r['max_state_diff']:.1e}")
     if not args.no_gravity_experiment:
         out["gravity"] = gravity_experiment(2.0 if args.quick else 3.0)
-        print(f"\nGravity experiment: final |q_r - q| (rad, max over joints) after the step")
+        print("\nGravity experiment: final |q_r - q| (rad, max over joints) after the step")
         print(f"{'robot':7s} {'R':>7s} {'feedforward':>12s} {'affine':>12s} {'ignore':>12s}")
         rows = out["gravity"]
         for name in ("ur5-3", "ur5-6"):

@@ -165,7 +165,7 @@ def _add_point_mass(model, frame: str, mass: float) -> None:
     model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + pin.Inertia(mass, lever, np.zeros((3, 3)))
 
 
-def _limits(model, q0):
+def _limits(model):
     n = model.nv
     lo = np.array(model.lowerPositionLimit, dtype=float)[:n]
     hi = np.array(model.upperPositionLimit, dtype=float)[:n]
@@ -220,7 +220,7 @@ def two_link(vertical: bool = False, payload: float = 0.0, *, l1: float = 0.8, l
     _set_gravity(model, vertical, (0.0, -GRAVITY, 0.0))
     payload = nonnegative_scalar("payload", payload)
     _add_point_mass(model, "tool", payload)
-    lo, hi, vmax, umax = _limits(model, None)
+    lo, hi, vmax, umax = _limits(model)
     name = "two-link-vertical" if vertical else "two-link"
     return Robot(name, model, lo, hi, vmax, umax, np.zeros(2), bool(vertical), payload, "tool", masses[1])
 
@@ -249,7 +249,7 @@ def ur5(joints: int = 6, payload: float = 0.0, gravity: bool = True) -> Robot:
     model.name = f"ur5-{joints}"
     _set_gravity(model, gravity, (0.0, 0.0, -GRAVITY))
     _add_point_mass(model, "tool0", payload)
-    lo, hi, vmax, umax = _limits(model, None)
+    lo, hi, vmax, umax = _limits(model)
     return Robot(f"ur5-{joints}", model, lo, hi, vmax, umax, UR5_START[:joints].copy(), bool(gravity), payload,
                  "tool0", UR5_RATED_PAYLOAD)
 

@@ -65,7 +65,7 @@ from ..mpc import CLARABEL_OPTIONS, MAX_HORIZON, MAX_WEIGHT, MPCSolverError
 from ..trajectories import Trajectory
 from .fast import _terms, workspace as _dyn_workspace
 from .model import Robot
-from .plant import RobotPlant, chain_arrays, robot_dopri_zoh
+from .plant import RobotPlant, robot_dopri_zoh
 
 __all__ = ["RobotMPC", "CvxpyRobotMPC", "GRAVITY_MODES", "robot_mpc_design", "robot_model_matrices",
            "robot_step", "torque_limits"]
