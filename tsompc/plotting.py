@@ -18,7 +18,8 @@ Robustness surfaces (chapter 14):
 Both read a frame of :func:`tsompc.robustness.surfaces` through
 :func:`tsompc.robustness.surface_matrix` (rows mass error, columns length error, in %).
 A cell whose ``status`` column is not ``ok`` has no value to show: the table names its
-status, the heatmap shades it grey (light: unsettled, dark: diverged).
+status, the heatmap shades it by status (light grey: unsettled, dark grey: diverged, orange: a failed
+QP solve) and its legend counts them.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from .robustness import ROBUSTNESS_CONTROLLERS, _controllers, inertia_scale, sur
 
 __all__ = ["BOOK_STYLE", "BODY_FONT_PX", "COLUMN_PX", "FIGURE_DPI", "FIGURE_WIDTH", "FONT_PT", "MAX_PANELS_PER_ROW",
            "Table", "book_figsize", "rendered_font_px", "show_table", "use_book_style",
-           "STATUS_SHADES", "status_table", "surface_heatmaps"]
+           "STATUS_COLOURS", "STATUS_LABELS", "STATUS_SHADES", "status_table", "surface_heatmaps"]
 
 # --- the book's figure style ---------------------------------------------------------------------------------
 # Measured in the built book (jupyter-book 1.0.4, sphinx-book-theme 1.3.0) in headless Chromium at a
@@ -267,8 +268,13 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
 
 # --- the robustness surfaces ---------------------------------------------------------------------------------
 
-#: Grey level (0 black, 1 white) of the cells of each status without a value in :func:`surface_heatmaps`.
+#: Value in the shade image of :func:`surface_heatmaps` of the cells of each status without a value.
 STATUS_SHADES = {"unsettled": 0.75, "diverged": 0.35, "failed": 0.55}
+#: Colour of those cells: greys for a loop that ran to the end or diverged, orange for a failed QP solve.
+STATUS_COLOURS = {"unsettled": "0.8", "diverged": "0.3", "failed": "tab:orange"}
+#: The legend's name of each status.
+STATUS_LABELS = {"unsettled": "never settles in the run", "diverged": "diverged",
+                 "failed": "stopped by a failed QP solve"}
 
 
 def status_table(frame: pd.DataFrame, controller: str, column: str, status: str = "step_status",
@@ -305,11 +311,19 @@ def status_table(frame: pd.DataFrame, controller: str, column: str, status: str 
 
 
 def surface_heatmaps(frame: pd.DataFrame, column: str, label: str, status: str = "step_status", ok: str = "settled",
-                     log: bool = False, controllers=ROBUSTNESS_CONTROLLERS, levels=(0.55, 1.0, 2.0, 4.0)):
-    """Heatmaps of one column over mass error x length error, one panel per controller.
+                     log: bool = False, controllers=ROBUSTNESS_CONTROLLERS, levels=(0.55, 1.0, 2.0, 4.0),
+                     mark=((-50.0, 0.0), (0.0, -50.0), (50.0, 0.0), (0.0, 50.0))):
+    """Heatmaps of one column over mass error x length error, one panel a row per controller (book style).
 
-    Cells whose ``status`` is not ``ok`` are shaded grey (:data:`STATUS_SHADES`); dashed white
-    lines are curves of constant :func:`~tsompc.robustness.inertia_scale` at ``levels``.
+    Cells whose ``status`` is not ``ok`` have no value: each status gets its own shade
+    (:data:`STATUS_COLOURS`; the values of the shade image are :data:`STATUS_SHADES`), and the legend
+    under the panels names each status with its number of cells per controller, so that a stopped
+    cell (diverged, or a failed QP solve) is visible and labelled.  Dashed white lines are curves of
+    constant :func:`~tsompc.robustness.inertia_scale` at ``levels``; the cells of ``mark`` (default
+    the four plants of §4.4, one parameter at ±50 %) are outlined in red.
+
+    The figure is :data:`FIGURE_WIDTH` wide, one panel a row, fonts of the book's style (call
+    :func:`use_book_style` first).
 
     Parameters
     ----------
@@ -325,16 +339,29 @@ def surface_heatmaps(frame: pd.DataFrame, column: str, label: str, status: str =
         One panel each (default :data:`~tsompc.robustness.ROBUSTNESS_CONTROLLERS`).
     levels : sequence of float, optional
         Inertia scales of the dashed curves (default 0.55, 1, 2, 4).
+    mark : sequence of (mass error, length error) in %, optional
+        Cells outlined in red (default §4.4's four plants); cells not on the grid are skipped.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch, Rectangle
+
     controllers = _controllers(controllers)
     if column not in frame or status not in frame:
         raise ValueError(f"column and status must be columns of frame; got {column!r} and {status!r}")
-    fig, axes = plt.subplots(1, len(controllers), figsize=(5.5 * len(controllers), 4.3), sharey=True, squeeze=False)
-    axes = axes[0]
+    n = len(controllers)
+    fig, axes = plt.subplots(n, 1, figsize=book_figsize(1, n, row_height=3.4), squeeze=False)
+    axes = axes[:, 0]
+    # the shade image holds STATUS_SHADES[status]; its colour map sends each of them to STATUS_COLOURS
+    grid = np.linspace(0, 1, 101)
+    colours = [mpl.colors.to_rgba(str(g)) for g in grid]
+    for s, v in STATUS_SHADES.items():
+        colours[int(round(v * 100))] = mpl.colors.to_rgba(STATUS_COLOURS[s])
+    shade_cmap = ListedColormap(colours)
+    seen: dict[str, dict[str, int]] = {}
     for ax, controller in zip(axes, controllers):
         matrix = surface_matrix(frame, controller, column)
         values = matrix.to_numpy(float)
@@ -348,15 +375,31 @@ def surface_heatmaps(frame: pd.DataFrame, column: str, label: str, status: str =
         shown = np.ma.masked_where(states != ok, values)
         im = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", aspect="auto")
         shade = np.ma.masked_where(states == ok, np.vectorize(lambda s: STATUS_SHADES.get(s, 0.0))(states))
-        ax.imshow(shade, origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1, aspect="auto")
+        ax.imshow(shade, origin="lower", extent=extent, cmap=shade_cmap, vmin=0, vmax=1, aspect="auto",
+                  interpolation="nearest")
+        for s in states[states != ok]:
+            seen.setdefault(str(s), {}).setdefault(controller, 0)
+            seen[str(s)][controller] += 1
         if levels:
             L, M = np.meshgrid(np.linspace(le[0], le[-1], 161), np.linspace(me[0], me[-1], 161))
             cs = ax.contour(L, M, inertia_scale(M / 100, L / 100), levels=sorted(levels),
-                            colors="w", linestyles="--", linewidths=0.8)
-            ax.clabel(cs, fmt="c=%g", fontsize=7)
+                            colors="w", linestyles="--", linewidths=1.0)
+            ax.clabel(cs, fmt="c=%g")
+        for m_err, l_err in mark or ():
+            if np.isclose(me, m_err).any() and np.isclose(le, l_err).any():
+                ax.add_patch(Rectangle((l_err - dl, m_err - dm), 2 * dl, 2 * dm, fill=False, ec="red", lw=2.0,
+                                       zorder=5))
         ax.set_title(controller)
         ax.set_xlabel("length error (%)")
+        ax.set_ylabel("mass error (%)")
         fig.colorbar(im, ax=ax, label=("log10 " if log else "") + label)
-    axes[0].set_ylabel("mass error (%)")
-    fig.tight_layout()
+    handles = []
+    for s in sorted(seen, key=lambda s: list(STATUS_SHADES).index(s) if s in STATUS_SHADES else 99):
+        counts = ", ".join(f"{c} {seen[s][c]}" for c in controllers if c in seen[s])
+        name = STATUS_LABELS.get(s, s)
+        handles.append(Patch(fc=STATUS_COLOURS.get(s, "black"), ec="k", lw=0.5, label=f"{name} ({counts})"))
+    if mark:
+        handles.append(Patch(fc="none", ec="red", lw=2.0, label="§4.4's plants (one parameter ±50 %)"))
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center", ncols=1, frameon=False)
     return fig

@@ -244,7 +244,7 @@ def claims_table(data=DATA) -> pd.DataFrame:
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
          "contradicted", "strong: a deterministic counterexample at Table 1's own weights; the chapter's sweep finds it "
-         "on both simulators", "conclusions"),
+         "on both simulators", "conclusions-small-r"),
         ("§5: all algorithms reach a small steady-state error", "stated",
          f"at most {f['ess_max']:.0e} rad", "reproduced", "strong: every printed design, both simulators",
          "conclusions"),
