@@ -389,6 +389,7 @@ def surface_heatmaps(frame: pd.DataFrame, column: str, label: str, status: str =
             if np.isclose(me, m_err).any() and np.isclose(le, l_err).any():
                 ax.add_patch(Rectangle((l_err - dl, m_err - dm), 2 * dl, 2 * dm, fill=False, ec="red", lw=2.0,
                                        zorder=5))
+        ax.grid(False)
         ax.set_title(controller)
         ax.set_xlabel("length error (%)")
         ax.set_ylabel("mass error (%)")
