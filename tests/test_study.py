@@ -16,6 +16,7 @@ from tsompc.reproducibility import assert_close, platform_record, recorded_platf
 from tsompc.protocol import Protocol, config_id, ctc_objective, mpc_objective
 from tsompc.tuning import tune
 from tsompc.optim import make_optimizer
+from tsompc.protocol import KIND_PARAMETERS
 from tsompc.stats import inf_quantile
 from tsompc.study import (
     STUDY_CONTROLLERS,
@@ -108,7 +109,8 @@ def test_an_uncut_run_is_the_tuning_of_experiments_tune():
     res = tune("ctc", "tso", TINY, run_seed(TINY.root_seed, "tso", "ctc", 2))
     assert row["budget"] == row["nfev"] == row["nfev_full"] == 12
     assert row["fod"] == row["fod_full"] == res.f
-    np.testing.assert_array_equal([row["p1"], row["p2"], row["p3"], row["p4"]], res.x)
+    np.testing.assert_array_equal([row[n] for n in ("kp1", "kd1", "kp2", "kd2")], res.x)
+    assert all(np.isnan(row[n]) for n in ("Q1", "Q2", "R1", "R2"))          # the MPC's columns stay empty
     np.testing.assert_array_equal(curve["best_fod"].to_numpy(), res.history)
     np.testing.assert_array_equal(curve["n_evals"].to_numpy(), [4, 8, 12])
 
@@ -215,7 +217,7 @@ def test_a_mirrored_run_is_the_optimizer_on_the_mirrored_objective(optimizer):
     seed = run_seed(TINY.root_seed, optimizer, "ctc", 3, "mirrored")
     res = make_optimizer(optimizer, lb, ub, n_agents=TINY.n_agents, n_iter=TINY.n_iter,
                          seed=seed).optimize(oriented_objective(f, lb, ub))
-    params = np.array([row[f"p{k}"] for k in range(1, 5)])
+    params = np.array([row[n] for n in KIND_PARAMETERS["ctc"]])
     assert row["orientation"] == "mirrored" and row["seed"] == seed
     assert row["fod_full"] == res.f and row["fod"] == f(params[None])[0] >= res.f
     if row["nfev_full"] == row["nfev"]:                 # TSO: uncut, the optimizer's own best
@@ -277,7 +279,7 @@ def test_a_log_run_is_the_optimizer_on_the_log_objective(optimizer, controller, 
     ylb, yub = np.log10(np.maximum(lb, 1e-6)), np.log10(ub)
     res = make_optimizer(optimizer, ylb, yub, n_agents=TINY.n_agents, n_iter=TINY.n_iter,
                          seed=seed).optimize(lambda Y: f(np.clip(10.0 ** Y, np.maximum(lb, 1e-6), ub)))
-    params = np.array([row[f"p{k}"] for k in range(1, 5)])
+    params = np.array([row[n] for n in KIND_PARAMETERS[controller]])
     assert row["orientation"] == "log" and row["seed"] == seed and row["nfev"] == row["nfev_full"] == 12
     assert row["fod"] == row["fod_full"] == res.f == f(params[None])[0]
     np.testing.assert_array_equal(params, to_physical(res.x, lb, ub, "log"))
@@ -436,7 +438,7 @@ def test_load_runs_rejects_other_files(tmp_path):
 
 
 def _synthetic(values: dict) -> pd.DataFrame:
-    rows = [{"optimizer": o, "controller": c, "replicate": r, "fod": f, "p1": 1.0, "p2": 2.0, "p3": 3.0, "p4": 4.0}
+    rows = [{"optimizer": o, "controller": c, "replicate": r, "fod": f, **study.design_columns(c, [1.0, 2.0, 3.0, 4.0])}
             for (o, c), fs in values.items() for r, f in enumerate(fs)]
     return pd.DataFrame(rows)
 
@@ -473,8 +475,8 @@ def test_summary_pairwise_and_controller_effect_on_synthetic_runs():
     assert s.loc[("mpc", "tso"), "success_rate"] == 0.75 and s.loc[("ctc", "tso"), "success_rate"] == 1.0
     assert s.loc[("ctc", "tso"), "median"] == pytest.approx(np.median(bad))
     assert s.loc[("mpc", "tso"), "median"] == pytest.approx(inf_quantile(mpc, 0.5))
-    assert s.loc[("ctc", "tso"), "parameters"] == "kp1, kd1, kp2, kd2"
-    assert s.loc[("ctc", "tso"), ["p1", "p2", "p3", "p4"]].tolist() == [1.0, 2.0, 3.0, 4.0]
+    assert s.loc[("ctc", "tso"), ["kp1", "kd1", "kp2", "kd2"]].tolist() == [1.0, 2.0, 3.0, 4.0]
+    assert s.loc[("ctc", "tso"), ["Q1", "Q2", "R1", "R2"]].isna().all()
     # mean ranks within each controller: TSO-CTC holds the 12 best CTC runs, GWO-CTC the 12 worst
     assert (s.loc[("ctc", "tso"), "mean_rank"], s.loc[("ctc", "gwo"), "mean_rank"]) == (6.5, 18.5)
     assert s.loc[("mpc", "tso"), "mean_rank"] == s.loc[("mpc", "gwo"), "mean_rank"] == 12.5
@@ -545,7 +547,7 @@ def _rerun(optimizer, controller, replicate, orientation="plain"):
 def _replay(stored, controller):
     """The FoD of a stored design recomputed here: a well-conditioned replay, not an optimizer run."""
     f = mpc_objective(Protocol()) if controller == "mpc" else ctc_objective(Protocol())
-    return f(stored[["p1", "p2", "p3", "p4"]].to_numpy(float)[None])[0]
+    return f(stored[list(KIND_PARAMETERS[controller])].to_numpy(float)[None])[0]
 
 
 @pytest.mark.recompute
@@ -640,7 +642,7 @@ def test_book_log_study_is_complete_with_its_own_seeds_and_provenance():
     ok = log[log["success"]]
     for c in STUDY_CONTROLLERS:
         lb, ub = Protocol().bounds(c)
-        x = ok.loc[ok["controller"] == c, ["p1", "p2", "p3", "p4"]].to_numpy(float)
+        x = study.design_matrix(ok, c)
         assert np.all((x >= np.maximum(lb, study.R_MIN)) & (x <= ub))
     record = study.read_provenance(BOOK_DATA, "log")
     assert record["orientation"] == "log" and record["files"] == ["study_log.csv", "study_log_convergence.csv"]
@@ -670,4 +672,19 @@ def test_the_budget_cut_is_what_the_optimizer_gives_when_told_the_budget(optimiz
     assert res.n_evals == row["nfev"] == budget
     assert res.f == row["fod"]
     if np.isfinite(res.f):
-        np.testing.assert_array_equal(res.x, [row[f"p{k}"] for k in range(1, 5)])
+        np.testing.assert_array_equal(res.x, [row[n] for n in KIND_PARAMETERS[controller]])
+
+
+def test_one_row_schema_with_named_parameters():
+    """The factorial study's rows name their parameters as the fair study's do (no p1..p4)."""
+    from tsompc.fair import FAIR_COLUMNS
+    from tsompc.study import RUN_COLUMNS
+
+    assert not {"p1", "p2", "p3", "p4"} & set(RUN_COLUMNS)
+    assert {"Q1", "Q2", "R1", "R2", "kp1", "kd1", "kp2", "kd2"} <= set(RUN_COLUMNS) & set(FAIR_COLUMNS)
+    stored = load_runs(BOOK_DATA / "study.csv")
+    for c in STUDY_CONTROLLERS:
+        other = [n for n in ("Q1", "Q2", "R1", "R2", "kp1", "kd1", "kp2", "kd2") if n not in KIND_PARAMETERS[c]]
+        assert stored.loc[stored["controller"] == c, other].isna().all().all()
+    with pytest.raises(ValueError, match="x must hold the 4 parameters Q1, Q2, R1, R2"):
+        study.design_columns("mpc", [1.0, 2.0])

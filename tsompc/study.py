@@ -45,7 +45,7 @@ the optimizer proposes ``y`` in the same box ``[lb, ub]`` and the objective simu
 bounds trade places.  The problem is the same, only its orientation relative to the optimizer's
 coordinates changes; an optimizer that is biased towards one part of its box (as TSO, GWO and HHO
 are towards the origin) is helped or hindered by it.  Rows always report the physical ``x`` that
-was simulated, so a row's FoD is the plain objective of its ``p1..p4``.  Mirrored runs have their
+was simulated, so a row's FoD is the plain objective of its parameters.  Mirrored runs have their
 own seeds (:func:`run_seed` with ``orientation="mirrored"``: the spawn key gets a fourth entry 1),
 independent of the plain runs', and are stored in their own files (``study_mirrored.csv``,
 ``study_mirrored_convergence.csv``, ``study_mirrored_provenance.json``, :func:`study_files`) with
@@ -77,6 +77,7 @@ from scipy import stats
 from . import __version__
 from ._validation import positive_int
 from .names import ORIENTATIONS, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+from .protocol import KIND_PARAMETERS, PARAMETER_COLUMNS
 from .stats import a12, holm, inf_quantile
 from .stats import mann_whitney_p as _mwu
 from .stats import rank_anova as _rank_anova
@@ -87,12 +88,12 @@ __all__ = [
     "run_one", "run_study", "load_runs", "summary", "pairwise",
     "controller_effect", "versus", "rank_anova", "best_optimizers", "curve_bands", "provenance_record",
     "read_provenance", "check_rerun_row", "recorded_run", "ORIENTATIONS", "to_physical", "oriented_objective", "study_files", "orientation_effect",
-    "R_MIN", "search_box",
+    "R_MIN", "search_box", "design_columns", "design_matrix",
 ]
 
 #: Columns of a run row (one line of ``study.csv``).
 RUN_COLUMNS = ("optimizer", "controller", "replicate", "seed", "budget", "fod", "success", "nfev",
-               "p1", "p2", "p3", "p4", "fod_full", "nfev_full", "nit_full", "config_id", "tsompc_version")
+               *PARAMETER_COLUMNS, "fod_full", "nfev_full", "nit_full", "config_id", "tsompc_version")
 #: Columns of a convergence row (one line of ``study_convergence.csv``).
 CURVE_COLUMNS = ("optimizer", "controller", "replicate", "n_evals", "best_fod")
 _KEY = ["optimizer", "controller", "replicate"]
@@ -149,6 +150,22 @@ def run_seed(root_seed: int, optimizer: str, controller: str, replicate: int, or
     from .runner import unit_seed
 
     return unit_seed(root, key)
+
+
+def design_columns(controller: str, x) -> dict:
+    """A design's named parameter columns (:data:`~tsompc.protocol.PARAMETER_COLUMNS`): the four of
+    ``controller`` from ``x``, the other controller's four NaN (the one row schema of every study)."""
+    names = KIND_PARAMETERS[_choice("controller", controller, STUDY_CONTROLLERS)]
+    x = [float(v) for v in x]
+    if len(x) != len(names):
+        raise ValueError(f"x must hold the {len(names)} parameters {', '.join(names)}; got {len(x)} values")
+    return {c: (x[names.index(c)] if c in names else np.nan) for c in PARAMETER_COLUMNS}
+
+
+def design_matrix(runs: pd.DataFrame, controller: str) -> np.ndarray:
+    """The parameters of ``controller``'s runs in ``runs`` as an (m, 4) array, in that controller's order."""
+    sel = runs["controller"] == _choice("controller", controller, STUDY_CONTROLLERS)
+    return runs.loc[sel, list(KIND_PARAMETERS[controller])].to_numpy(float)
 
 
 def _box(lb, ub, n=None) -> tuple[np.ndarray, np.ndarray]:
@@ -302,8 +319,9 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
     row : dict
         The :data:`RUN_COLUMNS` and ``orientation``: ``fod`` the best FoD within the budget,
         ``success`` whether it is finite, ``nfev`` the evaluations counted
-        (``min(budget, nfev_full)``), ``p1..p4`` its physical parameters (``Q1, Q2, R1, R2`` or
-        ``kp1, kd1, kp2, kd2``, the simulated ``x`` whatever the orientation; NaN if none is
+        (``min(budget, nfev_full)``), the physical parameters in the named columns of
+        :data:`~tsompc.protocol.PARAMETER_COLUMNS` (``Q1, Q2, R1, R2`` of an MPC run, ``kp1, kd1,
+        kp2, kd2`` of a CTC run, the other four NaN; the simulated ``x`` whatever the orientation; NaN if none is
         finite), and the uncut run's ``fod_full``, ``nfev_full``, ``nit_full``.
     curve : DataFrame
         :data:`CURVE_COLUMNS` (and ``orientation`` unless plain): best FoD so far after
@@ -328,7 +346,7 @@ def run_one(optimizer: str, controller: str, replicate: int, protocol=None, *, b
     params = X[i] if i >= 0 else np.full(4, np.nan)
     row = {"optimizer": optimizer, "controller": controller, "replicate": int(replicate), "seed": seed,
            "budget": budget, "fod": best, "success": bool(np.isfinite(best)), "nfev": int(min(budget, v.size)),
-           **{f"p{k + 1}": float(params[k]) for k in range(4)},
+           **design_columns(controller, params),
            "fod_full": float(res.f), "nfev_full": int(res.n_evals), "nit_full": int(res.nit),
            "config_id": config_id(protocol), "tsompc_version": __version__, "orientation": orientation}
     clean = np.where(np.isfinite(v), v, np.inf)
@@ -365,8 +383,9 @@ def check_rerun_row(row: dict, runs: pd.DataFrame, provenance: dict | None) -> s
     rule = check_rerun(row["fod"], stored["fod"], cell["fod"], platform, what=f"{what} fod")
     check_rerun(row["fod_full"], stored["fod_full"], cell["fod_full"], platform, what=f"{what} fod_full")
     if same_platform(platform):
-        got = [row["nfev"], row["nfev_full"], *(row[f"p{k}"] for k in range(1, 5))]
-        want = [stored["nfev"], stored["nfev_full"], *(stored[f"p{k}"] for k in range(1, 5))]
+        names = KIND_PARAMETERS[key[1]]
+        got = [row["nfev"], row["nfev_full"], *(row[n] for n in names)]
+        want = [stored["nfev"], stored["nfev_full"], *(stored[n] for n in names)]
         if not np.array_equal(np.asarray(got, float), np.asarray(want, float), equal_nan=True):
             raise AssertionError(f"{what}: evaluations or parameters {got} differ from the stored {want} on the "
                                  "platform that recorded them")
@@ -567,13 +586,11 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
 
     Columns: controller, optimizer, n, success_rate, median, q1, q3, iqr, best (inf the worst
     value, :func:`inf_quantile`), ``mean_rank`` (mean rank of the cell's runs among all runs of
-    the same controller, 1 = best), ``parameters`` (the names of p1..p4) and ``p1..p4``, the
-    tuned parameters of the cell's median run (the run at position ``(n - 1) // 2`` in the order
+    the same controller, 1 = best) and the named parameter columns (:data:`~tsompc.protocol.PARAMETER_COLUMNS`,
+    the controller's four filled): the tuned parameters of the cell's median run (the run at position ``(n - 1) // 2`` in the order
     of the FoD, first of equals; NaN if that run has no settling design).  The parameters of
     one run are a design; per-parameter medians over runs that end in different regions are not.
     """
-    from .protocol import CTC_PARAMETERS, MPC_PARAMETERS
-
     _check_runs(runs)
     ranks = _within_ranks(runs)
     rows = []
@@ -586,12 +603,10 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
             v = g["fod"].to_numpy(float)
             q1, med, q3 = (inf_quantile(v, q) for q in (0.25, 0.5, 0.75))
             mid = g.iloc[np.argsort(_ranked(v), kind="stable")[(v.size - 1) // 2]]
-            names = MPC_PARAMETERS if c == "mpc" else CTC_PARAMETERS
-            params = {f"p{k}": (float(mid[f"p{k}"]) if np.isfinite(mid["fod"]) else np.nan) for k in range(1, 5)}
+            params = design_columns(c, [mid[n] if np.isfinite(mid["fod"]) else np.nan for n in KIND_PARAMETERS[c]])
             rows.append({"controller": c, "optimizer": o, "n": int(sel.sum()), "success_rate": float(np.isfinite(v).mean()),
                          "median": med, "q1": q1, "q3": q3, "iqr": q3 - q1 if np.isfinite(q3) else np.inf,
-                         "best": float(np.min(v)), "mean_rank": float(ranks[sel].mean()),
-                         "parameters": ", ".join(names), **params})
+                         "best": float(np.min(v)), "mean_rank": float(ranks[sel].mean()), **params})
     return pd.DataFrame(rows)
 
 
@@ -781,10 +796,10 @@ def provenance_record(protocol, *, budget: int, runs: pd.DataFrame, orientation:
 
     names = study_files(orientation)
     held = (set(runs["optimizer"]), set(runs["controller"]))
-    rules = {"mirrored": "the optimizer proposes y in [lb, ub]; the design simulated and reported (p1..p4) "
+    rules = {"mirrored": "the optimizer proposes y in [lb, ub]; the design simulated and reported (its named parameters) "
                          "is x = clip(lb + ub - y, lb, ub)",
              "log": f"the optimizer proposes y in [log10 max(lb, R_MIN), log10 ub] with R_MIN = {R_MIN}; the design "
-                    "simulated and reported (p1..p4) is x = clip(10**y, max(lb, R_MIN), ub)"}
+                    "simulated and reported (its named parameters) is x = clip(10**y, max(lb, R_MIN), ub)"}
     extra = {} if orientation == "plain" else {
         "orientation": orientation,
         "orientation_rule": rules[orientation],
