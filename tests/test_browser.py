@@ -122,17 +122,48 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
         pass
 
 
+#: A finished build of this tree (``jupyter-book build . -W -n --keep-going``) to check instead of
+#: building the book again: .ci/run builds the book first and sets it. It must be newer than every
+#: source of the book, or the check fails rather than read a stale build.
+BUILT = os.environ.get("TSOMPC_BOOK_HTML", "")
+
+
+def _book_sources():
+    yield from (ROOT / name for name in ("_config.yml", "_toc.yml"))
+    for path in (ROOT / "book").rglob("*"):
+        if path.is_file() and "_build" not in path.parts and ".ipynb_checkpoints" not in path.parts:
+            yield path
+
+
+def _copy_build(built: Path, tmp: str) -> Path:
+    """A private copy of an existing build (the negative controls add pages to it)."""
+    if not (built / "index.html").is_file():
+        pytest.fail(f"TSOMPC_BOOK_HTML={built} holds no built book (no index.html)", pytrace=False)
+    newest = max(_book_sources(), key=lambda p: p.stat().st_mtime)
+    if newest.stat().st_mtime > (built / "index.html").stat().st_mtime:
+        pytest.fail(f"TSOMPC_BOOK_HTML={built} is older than {newest.relative_to(ROOT)}: rebuild the book "
+                    "or unset the variable", pytrace=False)
+    html = Path(tmp, "_build", "html")
+    shutil.copytree(built, html)
+    return html
+
+
 @pytest.fixture(scope="module")
 def site():
-    """Build the book into a temporary directory and serve it; yield the base URL."""
+    """Build the book into a temporary directory (or copy the build named by ``TSOMPC_BOOK_HTML``) and
+    serve it; yield the base URL."""
     chromium = _chromium()                       # fail before the build if there is no browser
     with tempfile.TemporaryDirectory(prefix="tsompc-book-") as tmp:
-        done = subprocess.run([*_jupyter_book(), "build", str(ROOT), "--path-output", tmp, "-W", "-n",
-                               "--keep-going"], capture_output=True, text=True, cwd=ROOT, timeout=600, check=False)
-        html = Path(tmp, "_build", "html")
-        if done.returncode != 0 or not (html / "index.html").is_file():
-            pytest.fail(f"the book build failed (exit {done.returncode}):\n{done.stdout[-3000:]}\n"
-                        f"{done.stderr[-3000:]}", pytrace=False)
+        if BUILT:
+            html = _copy_build(Path(BUILT).resolve(), tmp)
+        else:
+            done = subprocess.run([*_jupyter_book(), "build", str(ROOT), "--path-output", tmp, "-W", "-n",
+                                   "--keep-going"], capture_output=True, text=True, cwd=ROOT, timeout=600,
+                                  check=False)
+            html = Path(tmp, "_build", "html")
+            if done.returncode != 0 or not (html / "index.html").is_file():
+                pytest.fail(f"the book build failed (exit {done.returncode}):\n{done.stdout[-3000:]}\n"
+                            f"{done.stderr[-3000:]}", pytrace=False)
         server = http.server.ThreadingHTTPServer(("127.0.0.1", 0),
                                                  functools.partial(_QuietHandler, directory=str(html)))
         thread = threading.Thread(target=server.serve_forever, daemon=True)
@@ -510,3 +541,17 @@ def test_the_layout_detectors_catch_broken_pages(site, browser):
     del known["_layout.html"]["wide"]["#wide div.clipping"]
     problems = _compare("_layout.html", layout, known)
     assert len(problems) == 2 and problems[0].startswith("wide: #wide div.clipping (1 more than the 0 known; content 500")
+
+
+def test_a_stale_or_missing_build_is_refused(tmp_path):
+    """TSOMPC_BOOK_HTML may only name a build newer than every source of the book."""
+    built = tmp_path / "html"
+    built.mkdir()
+    with pytest.raises(pytest.fail.Exception, match="holds no built book"):
+        _copy_build(built, str(tmp_path / "a"))
+    (built / "index.html").write_text("<html></html>")
+    os.utime(built / "index.html", (0, 0))
+    with pytest.raises(pytest.fail.Exception, match="is older than"):
+        _copy_build(built, str(tmp_path / "b"))
+    os.utime(built / "index.html")
+    assert (_copy_build(built, str(tmp_path / "c")) / "index.html").is_file()
