@@ -181,16 +181,7 @@ class Optimizer:
         X = np.asarray(X, dtype=float)
         if X.shape != self._pending.shape or not np.array_equal(X, self._pending, equal_nan=True):
             raise ValueError("X must be the batch returned by the last ask() (same shape and values)")
-        values = _as_values(f, X.shape[0])
-        bad = ~np.isfinite(values)
-        if bad.any():
-            values = np.where(bad, np.inf, values)
-            self.n_nonfinite += int(bad.sum())
-        self.n_evals += values.size
-        i = int(np.argmin(values))
-        if self.x_best is None or values[i] < self.f_best:
-            self.x_best = X[i].copy()
-            self.f_best = float(values[i])
+        values = self._record(X, f)
         X = self._pending
         self._pending = None
         if self._tell(X, values):
@@ -301,6 +292,12 @@ class Optimizer:
     def _tell_cut(self, X: np.ndarray, f) -> None:
         """Take the values of the first rows ``X`` of the pending batch into the best-so-far
         (not into the algorithm) and drop the batch: the end of a capped run."""
+        self._record(X, f)
+        self._pending = None
+
+    def _record(self, X: np.ndarray, f) -> np.ndarray:
+        """Count the values ``f`` of the rows ``X`` (non-finite as +inf) into the evaluations and the
+        best-so-far (first of equal values); return them."""
         values = _as_values(f, X.shape[0])
         bad = ~np.isfinite(values)
         if bad.any():
@@ -311,7 +308,7 @@ class Optimizer:
         if self.x_best is None or values[i] < self.f_best:
             self.x_best = X[i].copy()
             self.f_best = float(values[i])
-        self._pending = None
+        return values
 
     def close(self) -> None:
         """Release resources (a library driver's thread); a no-op for most optimizers."""
