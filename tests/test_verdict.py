@@ -60,3 +60,17 @@ def test_claims_table(facts):
     text = " ".join(table["ours"])
     assert "28 of 30" in text and "1 of 6" in text
     assert set(verdict.beyond()) == {"factorial", "chapter-fair", "chapter-nmpc"}
+    # the front page's table reads in a minute: short cells, no e-notation
+    assert not table[["paper", "ours"]].apply(lambda c: c.str.contains(r"\de[-+]\d")).any().any()
+    assert (table["ours"].str.len() <= 90).all() and (table["confidence"].str.len() <= 70).all()
+    assert facts["fair_mpc_negative"] == facts["fair_mpc_runs"] == 240
+    assert "240 of its 240 runs" in verdict.beyond()["chapter-fair"]
+
+
+def test_sci():
+    assert verdict.sci(6.62e-05, 0) == "7×10⁻⁵" and verdict.sci(5.33e-4) == "5.3×10⁻⁴" and verdict.sci(0.0) == "0"
+
+
+def test_steady_state_error_is_the_printed_designs_on_both_simulators(facts):
+    replay = pd.read_csv(verdict.DATA / "table1_replay.csv")
+    assert facts["ess_max"] == replay[["ess_link1", "ess_link2"]].to_numpy().max() < 1e-8

@@ -27,9 +27,11 @@ import numpy as np
 import pandas as pd
 
 from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
+from .plotting import _superscript
 from .readings import OS_TOLERANCE, READING_NAMES
 
-__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "euler_error_law_overshoot", "facts", "claims_table", "beyond"]
+__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "euler_error_law_overshoot", "facts", "sci", "claims_table",
+           "beyond"]
 
 #: The stored results the verdict is computed from.
 DATA = Path(__file__).resolve().parent.parent / "book" / "data"
@@ -112,7 +114,8 @@ def _facts(data: str) -> dict:
     f["fod_optimum"] = float(mpc.loc[("paper", "paper optimum"), "fod"])
     f["fod_trial_and_error"] = float(mpc.loc[("paper", "trial and error"), "fod"])
     f["fod_step"] = float(np.exp(-protocol.eta) * protocol.Ts)
-    f["ess_max"] = float(replay.loc[replay["simulator"] == "paper", ["ess_link1", "ess_link2"]].to_numpy().max())
+    # the printed designs on both simulators (chapter 9, section 3, replays the same designs and checks this number)
+    f["ess_max"] = float(replay[["ess_link1", "ess_link2"]].to_numpy().max())
     # -- Table 1 re-tuned (six trials per controller)
     t1 = _read(data, "table1.csv").set_index("controller")
     f["mpc_fod_best"] = float(t1.loc["TSO-MPC", "fod_best"])
@@ -176,82 +179,81 @@ def _pct(x: float) -> str:
     return f"{100 * x:+.1f} %"
 
 
+def sci(x: float, digits: int = 1) -> str:
+    """``x`` for prose: ``7×10⁻⁵`` (``digits`` decimals of the mantissa; plain ``0`` for zero), never e-notation."""
+    if x == 0:
+        return "0"
+    m, e = f"{x:.{digits}e}".split("e")
+    return f"{m}×10{_superscript(int(e))}"
+
+
+def _g3(x: float) -> str:
+    return f"{x:.3g}" if abs(x) >= 1e-3 else sci(x, 2)
+
+
 def claims_table(data=DATA) -> pd.DataFrame:
     """The paper's claims, the paper's value, ours, the verdict, the confidence with its reason, the chapter.
 
-    ``chapter`` is the MyST label of the chapter that holds the evidence.
+    ``ours`` and the reason of ``confidence`` are one short clause each (the chapter holds the detail);
+    ``chapter`` is the MyST label of the section that holds the evidence.
     """
     f = facts(data)
-    d = f["mpc_ts_by_discretization"]
     os_paper = [v for c in _CTCS for v in PAPER_TABLE1[c]["overshoot"]]
     ts_paper = {c: max(PAPER_TABLE1[c]["settling_time"]) for c in PAPER_TABLE1}
     os_worst = {c: max(PAPER_TABLE1[c]["overshoot"]) for c in PAPER_TABLE1}
+    minus = ("contradicted" if f["minus_settle"] == 0 else "partly reproduced")
     rows = [
-        ("§4.1, Table 1: the ten CTC overshoots of the paper's printed gains",
+        ("§4.1, Table 1: the ten CTC overshoots of the printed gains",
          f"{min(os_paper):.2f}-{max(os_paper):.2f} %",
-         f"on a forward-Euler arm within {f['os_dev_paper_sim']:.0e} points, and {f['n_os_ctc_error_law']} of 10 "
-         f"within {OS_TOLERANCE} points from the closed-form Euler error law alone (largest gap "
-         f"{f['os_dev_error_law']:.0e}); on the accurate plant off by up to {f['os_dev_accurate']:.2f} points",
-         "reproduced", "strong: ten numbers to 1e-4 points by a closed form of the loop, no search over readings; "
-         "it also shows that the paper's arm was simulated with forward Euler", "measures"),
-        ("§4.1, Table 1 as a whole: settling times, overshoots and FoD of the printed designs",
+         f"all ten within {sci(f['os_dev_error_law'], 0)} points, from the Euler error law alone",
+         "reproduced", "strong: a closed form of the loop, no search over readings", "measures"),
+        ("§4.1, Table 1 as a whole",
          f"{f['n_numbers']} numbers",
-         f"{f['n_match']} of {f['n_numbers']} on the paper's simulator (next best reading {f['n_match_second']}); "
-         f"{f['n_match_accurate']} of {f['n_numbers']} on the accurate plant",
-         "reproduced", f"moderate: the reading is the best of {f['n_readings']} scored on the same "
-         f"{f['n_numbers']} numbers; that the MPC also predicted with forward Euler rests on its two settling "
-         f"times alone (Euler model {d['euler']} of 2, printed B_d {d['paper']}, exact hold {d['zoh']})", "tuning"),
+         f"{f['n_match']} of {f['n_numbers']} on the paper's simulator, {f['n_match_accurate']} on the accurate plant",
+         "reproduced", f"moderate: the best of {f['n_readings']} readings, scored on these numbers", "tuning"),
         ("§4.1: TSO's optimum beats the trial-and-error weights",
          f"FoD {PAPER_TABLE1['TSO-MPC']['fod']} against {PAPER_TRIAL_AND_ERROR['fod']}",
-         f"both {f['fod_optimum']:.4f} ({f['fod_optimum'] / f['fod_step']:.0f} FoD steps, one plateau); "
-         f"the trial-and-error point is worse in {f['te_worse_readings']} of {f['n_readings']} readings",
-         "not reproduced", "strong: a sampled FoD without overshoot is a whole number of steps; no reading "
-         "separates the two points", "errata"),
+         f"both {f['fod_optimum']:.4f}: one plateau",
+         "not reproduced", f"strong: no reading of {f['n_readings']} separates them", "errata"),
         ("§4.1, Table 1 re-tuned: TSO-MPC has the lowest FoD",
-         f"TSO-MPC {PAPER_TABLE1['TSO-MPC']['fod']} (mean of 6), CTCs {f['paper_ctc_fod'][0]:.3f}-"
-         f"{f['paper_ctc_fod'][1]:.3f}",
-         f"TSO-MPC best {f['mpc_fod_best']:.3f} against the CTCs' best {f['ctc_fod_best_min']:.3f}; "
-         f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles, so its mean is infinite; "
-         f"CTC means {f['ctc_fod_mean'][0]:.3f}-{f['ctc_fod_mean'][1]:.3f}",
-         "partly reproduced", "moderate: six trials per controller from one root seed; the failed trial is a "
-         "property of the search box (errata 10)", "tuning"),
+         f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f}-{f['paper_ctc_fod'][1]:.3f}",
+         f"best {f['mpc_fod_best']:.3f} against {f['ctc_fod_best_min']:.3f}, but "
+         f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles",
+         "partly reproduced", "moderate: six trials from one root seed", "tuning"),
         ("§4.1, §5: TSO-MPC settles faster and overshoots less than every CTC",
-         f"{ts_paper['TSO-MPC']:.2f} s and {os_worst['TSO-MPC']:.0f} % against at least "
-         f"{min(ts_paper[c] for c in _CTCS):.2f} s and {min(os_worst[c] for c in _CTCS):.1f} %",
-         f"{f['mpc_ts_max']:.2f} s and {f['mpc_os_max']:.1f} % against at least {f['ctc_ts_min']:.2f} s and "
+         f"{ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.0f} % against ≥ "
+         f"{min(ts_paper[c] for c in _CTCS):.2f} s, {min(os_worst[c] for c in _CTCS):.1f} %",
+         f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
          f"{f['ctc_os_min']:.1f} %", "reproduced",
-         "strong: every tuned and every printed design; but under unequal actuators (see beyond the paper)",
-         "conclusions"),
+         "strong: every design; but at unequal actuators", "conclusions-settling"),
         ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE and ITSE",
-         ", ".join(f"{k} {PAPER_TABLE2['TSO-MPC'][k]:.3g}" for k in _INDICES),
-         ("lowest on all four" if f["t2_mpc_lowest"] else "not lowest on all four") + "; ours differ by "
-         + ", ".join(f"{k} {_pct(v)}" for k, v in f["t2_mpc_rel"].items()),
+         ", ".join(f"{k} {_g3(PAPER_TABLE2['TSO-MPC'][k])}" for k in _INDICES),
+         ("lowest on all four" if f["t2_mpc_lowest"] else "not lowest on all four")
+         + f", within {100 * max(abs(v) for v in f['t2_mpc_rel'].values()):.1f} % of the paper",
          "reproduced" if f["t2_mpc_lowest"] else "not reproduced",
-         "moderate: the ITSE only as the integral of (t e)^2, not Eq 10's t e^2; three CTC columns of Table 2 "
-         "repeat each other and are not compared", "setpoint"),
-        ("§4.3, Figures 4-5: TSO-MPC tracks the Fourier trajectory of Eq 12", "figures only",
-         f"largest error {f['tracking_max']:.1e} rad after the start-up transient", "reproduced",
-         "moderate: the paper gives no number to compare; its reference starts away from the arm", "trajectory"),
-        ("§4.4: +50 % errors of link masses or lengths, ignorable steady-state error", "figures 6-7",
-         f"{'both settle' if f['plus_settle'] else 'not all settle'}, largest steady-state error {f['plus_ess']:.1g} rad",
+         "moderate: the ITSE read as the integral of (t e)²", "setpoint"),
+        ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
+         f"largest error {sci(f['tracking_max'])} rad", "reproduced",
+         "moderate: no number in the paper to compare", "trajectory"),
+        ("§4.4: +50 % link mass or length errors, ignorable steady-state error", "Figures 6-7",
+         ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
+          f"largest steady-state error {sci(f['plus_ess'])} rad" if f["plus_settle"] else "not all settle"),
          "reproduced" if f["plus_settle"] else "not reproduced",
-         "moderate: the sentence admits two readings (error in the plant or in the model)", "robustness"),
-        ("§4.4: -50 % errors of link masses or lengths, ignorable steady-state error", "figures 6-7",
-         f"{f['minus_settle']} of 2 settle on the step; on the trajectory errors up to "
-         f"{f['minus_fourier_max']:.1f} rad", "contradicted" if f["minus_settle"] == 0 else "partly reproduced",
-         "moderate: the paper's conditions with the error in the plant; with the error in the MPC's model "
-         "instead, -50 % settles and +50 % length diverges (errata 12)", "robustness"),
+         "moderate: with the error in the model, +50 % length diverges", "robustness-verdict"),
+        ("§4.4: -50 % link mass or length errors, ignorable steady-state error", "Figures 6-7",
+         f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'}; "
+         f"trajectory errors up to {f['minus_fourier_max']:.1f} rad", minus,
+         "moderate: with the error in the model instead, -50 % settles", "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
-         "contradicted", "strong: a deterministic counterexample at Table 1's own weights; the chapter's sweep finds it "
-         "on both simulators", "conclusions-small-r"),
+         "contradicted", "strong: deterministic, on both simulators", "conclusions-small-r"),
         ("§5: all algorithms reach a small steady-state error", "stated",
-         f"at most {f['ess_max']:.0e} rad", "reproduced", "strong: every printed design, both simulators",
-         "conclusions"),
+         f"at most {sci(f['ess_max'])} rad", "reproduced", "strong: every printed design, both simulators",
+         "conclusions-ess"),
         ("Eq 3: B_d = A^+ (e^{Ts A} - I) B, the discretised input matrix", "formula",
-         f"zeroes the angle rows at rest ({'all zero' if f['bd_paper_angle_rows_zero'] else 'not zero'}; exact "
-         f"hold up to {f['bd_zoh_angle_rows']:.1e}): not the zero-order hold, since A is singular",
-         "not reproduced", "strong: exact algebra, checked against a symbolic derivation", "chapter-arm"),
+         ("zero angle rows in every state, unlike the zero-order hold" if f["bd_paper_angle_rows_zero"]
+          else "angle rows not zero"),
+         "not reproduced", "strong: exact algebra, checked symbolically", "chapter-arm"),
     ]
     table = pd.DataFrame(rows, columns=["claim", "paper", "ours", "verdict", "confidence", "chapter"])
     assert table["verdict"].isin(VERDICTS).all()
@@ -273,7 +275,9 @@ def beyond(data=DATA) -> dict:
         "chapter-fair": (
             f"Is the MPC better at the same 500 N m actuator, in boxes that bind neither? It tunes to a better "
             f"objective with {fa['fod']['mpc_better']} of {fa['fod']['n']} optimizers under Eq 9 and "
-            f"{fa['itae']['mpc_better']} of {fa['itae']['n']} under the ITAE, but at {e['fod']:.1f} and "
+            f"{fa['itae']['mpc_better']} of {fa['itae']['n']} under the ITAE (under Eq 9 its lead is partly the FoD's "
+            f"artefact: {f['fair_mpc_negative']} of its {f['fair_mpc_runs']} runs end at a negative FoD, deadbeat "
+            f"responses dated as settled before they rise; the ITAE has no such term), but at {e['fod']:.1f} and "
             f"{e['itae']:.1f} times the CTC's median energy, and on the four-objective fronts (FoD, peak torque, "
             f"energy, robustness) the CTC covers more (hypervolume {f['hv']['ctc']:.2f} against "
             f"{f['hv']['mpc']:.2f}): neither dominates."),
