@@ -203,7 +203,7 @@ def claims_table(data=DATA) -> pd.DataFrame:
     os_worst = {c: max(PAPER_TABLE1[c]["overshoot"]) for c in PAPER_TABLE1}
     minus = ("contradicted" if f["minus_settle"] == 0 else "partly reproduced")
     rows = [
-        ("§4.1, Table 1: the ten CTC overshoots of the printed gains",
+        ("§4.1, Table 1: the CTC overshoots of the printed gains",
          f"{min(os_paper):.2f}-{max(os_paper):.2f} %",
          f"all ten within {sci(f['os_dev_error_law'], 0)} points, from the Euler error law alone",
          "reproduced", "strong: a closed form of the loop, no search over readings", "measures"),
@@ -220,13 +220,13 @@ def claims_table(data=DATA) -> pd.DataFrame:
          f"best {f['mpc_fod_best']:.3f} against {f['ctc_fod_best_min']:.3f}, but "
          f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles",
          "partly reproduced", "moderate: six trials from one root seed", "tuning"),
-        ("§4.1, §5: TSO-MPC settles faster and overshoots less than every CTC",
+        ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
          f"{ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.0f} % against ≥ "
          f"{min(ts_paper[c] for c in _CTCS):.2f} s, {min(os_worst[c] for c in _CTCS):.1f} %",
          f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
          f"{f['ctc_os_min']:.1f} %", "reproduced",
          "strong: every design; but at unequal actuators", "conclusions-settling"),
-        ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE and ITSE",
+        ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE, ITSE",
          ", ".join(f"{k} {_g3(PAPER_TABLE2['TSO-MPC'][k])}" for k in _INDICES),
          ("lowest on all four" if f["t2_mpc_lowest"] else "not lowest on all four")
          + f", within {100 * max(abs(v) for v in f['t2_mpc_rel'].values()):.1f} % of the paper",
@@ -235,22 +235,22 @@ def claims_table(data=DATA) -> pd.DataFrame:
         ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
          f"largest error {sci(f['tracking_max'])} rad", "reproduced",
          "moderate: no number in the paper to compare", "trajectory"),
-        ("§4.4: +50 % link mass or length errors, ignorable steady-state error", "Figures 6-7",
+        ("§4.4: +50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
           f"largest steady-state error {sci(f['plus_ess'])} rad" if f["plus_settle"] else "not all settle"),
          "reproduced" if f["plus_settle"] else "not reproduced",
          "moderate: with the error in the model, +50 % length diverges", "robustness-verdict"),
-        ("§4.4: -50 % link mass or length errors, ignorable steady-state error", "Figures 6-7",
+        ("§4.4: −50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'}; "
          f"trajectory errors up to {f['minus_fourier_max']:.1f} rad", minus,
-         "moderate: with the error in the model instead, -50 % settles", "robustness-verdict"),
+         "moderate: with the error in the model instead, −50 % settles", "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
          "contradicted", "strong: deterministic, on both simulators", "conclusions-small-r"),
-        ("§5: all algorithms reach a small steady-state error", "stated",
+        ("§5: every algorithm reaches a small steady-state error", "stated",
          f"at most {sci(f['ess_max'])} rad", "reproduced", "strong: every printed design, both simulators",
          "conclusions-ess"),
-        ("Eq 3: B_d = A^+ (e^{Ts A} - I) B, the discretised input matrix", "formula",
+        ("Eq 3: $B_d = A^+ (e^{T_s A} - I) B$ is the discretised input matrix", "formula",
          ("zero angle rows in every state, unlike the zero-order hold" if f["bd_paper_angle_rows_zero"]
           else "angle rows not zero"),
          "not reproduced", "strong: exact algebra, checked symbolically", "chapter-arm"),
