@@ -30,7 +30,7 @@ from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
 from .plotting import _superscript
 from .readings import OS_TOLERANCE, READING_NAMES
 
-__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "euler_error_law_overshoot", "facts", "sci", "claims_table",
+__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "euler_error_law_overshoot", "facts", "small_r", "sci", "claims_table",
            "beyond"]
 
 #: The stored results the verdict is computed from.
@@ -146,10 +146,7 @@ def _facts(data: str) -> dict:
     f["bd_paper_angle_rows_zero"] = bool(np.all(Bp[:2] == 0.0))
     f["bd_zoh_angle_rows"] = float(np.abs(Bz[:2]).max())
     # -- §5's torque weight: R = 0 against the points of chapter 9's sweep around its best one
-    p = PAPER_TABLE1["TSO-MPC"]
-    R = np.r_[0.0, TORQUE_SWEEP[3:7]]
-    J = mpc_objective(protocol)(np.column_stack([np.full_like(R, p["Q1"]), np.full_like(R, p["Q2"]), R, R]))
-    f["fod_R0"], f["fod_R_best"], f["R_best"] = float(J[0]), float(J.min()), float(R[np.argmin(J)])
+    f.update(small_r())
     # -- beyond the paper: the factorial study (paper's box and log scale), the fair study, the fronts, NMPC
     for key, name in (("paper_box", "study.csv"), ("log_box", "study_log.csv")):
         table, counts = controller_effect(load_runs(data / name))
@@ -168,6 +165,18 @@ def _facts(data: str) -> dict:
     ipopt = nmpc[(nmpc["plant"] == "accurate") & (nmpc["task"] == "step") & (nmpc["controller"] == "NMPC (ipopt)")]
     f["nmpc_ratio"] = float(ipopt["ratio_to_condensed"].iloc[0])
     return f
+
+
+def small_r() -> dict:
+    """§5's torque weight on the paper's simulator: FoD at R = 0 (``fod_R0``) and at the best R
+    (``R_best``, ``fod_R_best``) among the points of chapter 9's sweep around its minimum
+    (``TORQUE_SWEEP[3:7]``, R1 = R2 = R, at Table 1's Q1, Q2): the home's number, for any page."""
+    from .protocol import Protocol, mpc_objective
+
+    p = PAPER_TABLE1["TSO-MPC"]
+    R = np.r_[0.0, TORQUE_SWEEP[3:7]]
+    J = mpc_objective(Protocol())(np.column_stack([np.full_like(R, p["Q1"]), np.full_like(R, p["Q2"]), R, R]))
+    return {"fod_R0": float(J[0]), "fod_R_best": float(J.min()), "R_best": float(R[np.argmin(J)])}
 
 
 def facts(data=DATA) -> dict:
