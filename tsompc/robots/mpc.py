@@ -61,6 +61,8 @@ import numpy as np
 from .._validation import finite_array, positive_int, positive_scalar, sample_time
 from ..arm import TORQUE_LIMIT
 from ..closed_loop import Response, loop_samples
+# the two-link engine's solver pieces: statuses, tolerances and the Cholesky solve of the free set
+from ..condensed import _LAMBDA_TOL, _MAX_ITER, _MAXITER, _NOT_PD, _OK, _chol_solve
 from ..mpc import CLARABEL_OPTIONS, MAX_HORIZON, MAX_WEIGHT, MPCSolverError
 from ..trajectories import Trajectory
 from .fast import _terms, workspace as _dyn_workspace
@@ -72,11 +74,6 @@ __all__ = ["RobotMPC", "CvxpyRobotMPC", "GRAVITY_MODES", "robot_mpc_design", "ro
 
 #: How the MPC treats gravity (see the module docstring).
 GRAVITY_MODES = ("feedforward", "affine", "ignore")
-
-_OK, _MAXITER, _NOT_PD = 0, 1, 2
-_PIVOT_TOL = 1e-13
-_LAMBDA_TOL = 1e-11
-_MAX_ITER = 200
 
 
 def torque_limits(robot: Robot, u_max=None) -> np.ndarray:
@@ -360,41 +357,6 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn):
     for j in range(Hp):
         for a in range(nu):
             g[j * nu + a] -= rw[a] * uc[a]
-
-
-@numba.njit(cache=True)
-def _chol_solve(H, idx, nf, rhs, W, y):
-    """Solve ``H[idx, idx] y = rhs`` by Cholesky (as :func:`tsompc.condensed._chol_solve`); False if not PD."""
-    for a in range(nf):
-        ia = idx[a]
-        for b in range(a, nf):
-            W[a, b] = H[ia, idx[b]]
-    for k in range(nf):
-        d = W[k, k]
-        if not d > _PIVOT_TOL * H[idx[k], idx[k]]:
-            return False
-        d = np.sqrt(d)
-        W[k, k] = d
-        inv = 1.0 / d
-        for j in range(k + 1, nf):
-            W[k, j] *= inv
-        for i in range(k + 1, nf):
-            f = W[k, i]
-            for j in range(i, nf):
-                W[i, j] -= f * W[k, j]
-    for a in range(nf):
-        y[a] = rhs[a]
-    for k in range(nf):
-        y[k] /= W[k, k]
-        yk = y[k]
-        for j in range(k + 1, nf):
-            y[j] -= W[k, j] * yk
-    for a in range(nf - 1, -1, -1):
-        s = y[a]
-        for j in range(a + 1, nf):
-            s -= W[a, j] * y[j]
-        y[a] = s / W[a, a]
-    return True
 
 
 @numba.njit(cache=True)
