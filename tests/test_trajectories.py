@@ -38,7 +38,8 @@ def test_sample_shapes():
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(a=np.zeros((2, 3)), b=np.zeros((2, 2)), q0=[0, 0]), "a and b must both have shape"),
-    (dict(a=np.zeros((3, 2)), b=np.zeros((3, 2)), q0=[0, 0]), "a and b must both have shape"),
+    (dict(a=np.zeros((3, 2)), b=np.zeros((3, 2)), q0=[0, 0]), "q0 must have shape \\(3,\\)"),
+    (dict(a=np.zeros((2, 0)), b=np.zeros((2, 0)), q0=[0, 0]), "a and b must both have shape"),
     (dict(a=np.zeros((2, 2)), b=np.zeros((2, 2)), q0=[0, 0, 0]), "q0 must have shape"),
     (dict(a=np.zeros((2, 2)), b=np.zeros((2, 2)), q0=[0, 0], wf=0.0), "wf must be a finite number > 0"),
     (dict(a=np.full((2, 2), np.nan), b=np.zeros((2, 2)), q0=[0, 0]), "a must be finite"),

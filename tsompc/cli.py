@@ -1,4 +1,4 @@
-"""Command line: ``python -m tsompc {reproduce,study,fronts,validate} ...`` (``--help`` for examples).
+"""Command line: ``python -m tsompc {reproduce,study,fronts,robots,validate} ...`` (``--help`` for examples).
 
 ``reproduce`` runs every experiment of the paper's §4 (:func:`tsompc.reproduce.reproduce`) and writes
 tidy CSV files into ``--out`` (default ``results``), one per table or figure, and ``provenance.json``:
@@ -10,7 +10,8 @@ provenance last.  The same options give identical CSV files whatever ``--jobs`` 
 
 ``study`` runs the factorial study (:mod:`tsompc.study`; ``--orientation mirrored|log`` its mirrored
 and log10 boxes) or, with ``--space fair``, the fair comparison (:mod:`tsompc.fair`); ``fronts`` the
-trade-off fronts (:mod:`tsompc.fronts`); ``validate`` the optimizers' benchmark validation
+trade-off fronts (:mod:`tsompc.fronts`); ``robots`` the fair comparison on n-joint robots and, with
+``--fronts``, their fronts (:mod:`tsompc.robots.study`); ``validate`` the optimizers' benchmark validation
 (:mod:`tsompc.optim.validation`).  The studies run through :mod:`tsompc.runner`: resumable, every
 finished run recorded at once and merged into the CSV files, several processes allowed on one
 ``--out``, one provenance session per invocation (also an interrupted one: exit status 130).
@@ -117,6 +118,8 @@ examples:
   python -m tsompc study --out D --backend dask --scheduler tcp://10.0.0.5:8786   # a running cluster
   python -m tsompc study --out book/data --space fair --jobs -1
   python -m tsompc fronts --out book/data --seeds 10 --jobs 2
+  python -m tsompc robots --out book/data --seeds 10 --jobs 2
+  python -m tsompc robots --out book/data --fronts --seeds 3 --jobs 2
   python -m tsompc validate --out book/data --jobs 2
 
 Run "python -m tsompc COMMAND --help" for a command's options."""
@@ -153,7 +156,7 @@ def _engine_options(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from .names import FAIR_OBJECTIVES, ORIENTATIONS, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+    from .names import FAIR_OBJECTIVES, ORIENTATIONS, ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
 
     formatter = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(prog="python -m tsompc", description=DESCRIPTION, epilog=EXAMPLES,
@@ -226,6 +229,35 @@ def _parser() -> argparse.ArgumentParser:
                     metavar="NAME", help="ctc, mpc or both (default both)")
     _engine_options(fr, "fronts")
 
+    ro = sub.add_parser("robots", help="MPC against CTC on n-joint robots (two-link, UR5) at their own limits",
+                        formatter_class=formatter,
+                        description="Tune the LPV-MPC and the CTC of every robot under the fair protocol carried to "
+                                    "n joints (tsompc.robots.study: the robot's torque and velocity limits, log10 "
+                                    "boxes per joint, Eq 9's FoD of the +1 rad step) and measure each tuned design's "
+                                    "effort, Fourier tracking and payload robustness; files robots.csv, "
+                                    "robots_payload.csv, robots_provenance.json. With --fronts: NSGA-II fronts of "
+                                    "FoD, peak torque and energy (robots_fronts.csv). Resumable.",
+                        epilog="examples:\n  python -m tsompc robots --out book/data --seeds 10 --jobs 2\n"
+                               "  python -m tsompc robots --out book/data --fronts --seeds 3 --jobs 2")
+    ro.add_argument("--out", type=Path, required=True, help="output directory")
+    ro.add_argument("--robots", nargs="+", default=list(ROBOT_NAMES), choices=ROBOT_NAMES, metavar="NAME",
+                    help=f"distinct names among {' '.join(ROBOT_NAMES)} (default all)")
+    ro.add_argument("--optimizers", nargs="+", default=["tso", "cmaes", "random"], choices=STUDY_OPTIMIZERS,
+                    metavar="NAME", help="distinct names among the study's optimizers (default tso cmaes random)")
+    ro.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
+                    metavar="NAME", help="ctc, mpc or both (default both)")
+    ro.add_argument("--seeds", type=int, default=None, help="replicates per cell (default 10), or NSGA-II runs per "
+                                                            "robot and controller with --fronts (default 3)")
+    ro.add_argument("--budget", type=int, default=None, help="evaluations per run, at most n_agents x n_iter "
+                                                             "(default 1500)")
+    ro.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
+    ro.add_argument("--n-iter", type=int, default=None, help="iterations (default 50)")
+    ro.add_argument("--fronts", action="store_true", help="run the NSGA-II fronts instead of the tuning study")
+    ro.add_argument("--pop-size", type=int, default=40, help="with --fronts: population (default 40)")
+    ro.add_argument("--n-gen", type=int, default=25, help="with --fronts: generations (default 25)")
+    ro.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _engine_options(ro, "runs")
+
     va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 03_tso",
                         formatter_class=formatter,
                         description="Run the benchmark validation of the optimizers (every optimizer x five "
@@ -261,7 +293,8 @@ def main(argv=None) -> int:
     an interrupted study (Ctrl-C, SIGTERM) keeps every finished run and gives 130.
     """
     args = _parser().parse_args(argv)
-    run = {"reproduce": _reproduce, "study": _study, "fronts": _fronts, "validate": _validate}[args.command]
+    run = {"reproduce": _reproduce, "study": _study, "fronts": _fronts, "robots": _robots,
+           "validate": _validate}[args.command]
     try:
         from .runner import check_engine
 
@@ -307,6 +340,25 @@ def _fronts(args, argv) -> int:
                        n_gen=args.n_gen, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
                        argv=_command(argv))
     print(f"fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    return 0
+
+
+def _robots(args, argv) -> int:
+    from .robots.study import run_robot_fronts, run_robots
+
+    t0 = time.perf_counter()
+    common = dict(robots=args.robots, controllers=args.controllers, jobs=args.jobs, backend=args.backend,
+                  scheduler=args.scheduler, argv=_command(argv), progress=not args.no_progress)
+    if args.fronts:
+        if args.budget is not None or args.n_agents is not None or args.n_iter is not None:
+            raise ValueError("--budget, --n-agents and --n-iter do not apply to --fronts (use --pop-size, --n-gen)")
+        frame = run_robot_fronts(args.out, seeds=3 if args.seeds is None else args.seeds, pop_size=args.pop_size,
+                                 n_gen=args.n_gen, **common)
+        print(f"robot fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+        return 0
+    frame = run_robots(args.out, optimizers=args.optimizers, seeds=10 if args.seeds is None else args.seeds,
+                       n_agents=args.n_agents, n_iter=args.n_iter, budget=args.budget, **common)
+    print(f"robot study: {len(frame)} runs in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 
 

@@ -15,3 +15,5 @@ ORIENTATIONS = ("plain", "mirrored", "log")
 FAIR_OBJECTIVES = ("fod", "itae")
 #: joblib backends of the long commands (:mod:`tsompc.runner`).
 BACKENDS = ("loky", "threading", "dask")
+#: The robots of the robot study (:mod:`tsompc.robots.study`); seeds hold their positions: append only.
+ROBOT_NAMES = ("two-link", "two-link-vertical", "ur5-3", "ur5-6")

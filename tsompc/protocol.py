@@ -387,13 +387,14 @@ def trial_seed(root_seed: int, controller: str, trial: int) -> int:
 
 # ------------------------------------------------------------------------------------------
 # Measuring responses under the protocol's conventions
-def measure(resp: Response, protocol: Protocol, reference=1.0) -> StepMetrics:
-    """Step metrics of every loop and joint of ``resp`` (shape (P, 2)) under ``protocol``.
+def measure(resp: Response, protocol: Protocol, reference=1.0, start=0.0) -> StepMetrics:
+    """Step metrics of every loop and joint of ``resp`` (shape (P, n)) under ``protocol``.
 
     :func:`tsompc.metrics.step_metrics` with the protocol's band, rise limits and
-    settling convention.
+    settling convention, of the motion ``q - start`` (a robot's step starts at its pose ``q0``).
     """
-    return step_metrics(resp.t, resp.q, reference, axis=1, settling_band=protocol.settling_band,
+    return step_metrics(resp.t, resp.q - np.asarray(start, dtype=float), reference, axis=1,
+                        settling_band=protocol.settling_band,
                         rise_limits=protocol.rise_limits, settling_convention=protocol.settling_convention)
 
 

@@ -23,7 +23,8 @@ __all__ = ["Trajectory", "step", "fourier", "PAPER_FOURIER"]
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A joint-space reference ``t -> (q, qd, qdd)``, each of shape ``t.shape + (2,)``.
+    """A joint-space reference ``t -> (q, qd, qdd)``, each of shape ``t.shape + (n,)`` (``n = 2`` for
+    the paper's arm).
 
     Use :func:`step` or :func:`fourier` to build one.
     """
@@ -42,9 +43,9 @@ class Trajectory:
         Returns
         -------
         states : ndarray, shape (n, 4)
-            ``[q1, q2, qd1, qd2]`` at each sample.
+            ``[q1, q2, qd1, qd2]`` at each sample (``[q, qd]``, 2 x joints wide, for a robot).
         acc : ndarray, shape (n, 2)
-            ``[qdd1, qdd2]`` at each sample.
+            ``[qdd1, qdd2]`` at each sample (one column per joint).
         """
         Ts = positive_scalar("Ts", Ts)
         n = positive_int("n", n)
@@ -76,9 +77,10 @@ def fourier(a, b, q0, wf: float = 0.5) -> Trajectory:
 
     Parameters
     ----------
-    a, b : array_like, shape (2, N)
-        Cosine and sine amplitudes per joint (rad).
-    q0 : array_like, shape (2,)
+    a, b : array_like, shape (n, N)
+        Cosine and sine amplitudes per joint (rad); ``n = 2`` for the paper's arm, any
+        ``n >= 1`` for a robot (:func:`tsompc.robots.robot_fourier`).
+    q0 : array_like, shape (n,)
         Offsets (rad).
     wf : float, optional
         Fundamental frequency in rad/s (default 0.5, so the period is 4 pi s).
@@ -87,10 +89,10 @@ def fourier(a, b, q0, wf: float = 0.5) -> Trajectory:
     b = finite_array("b", b)
     q0 = finite_array("q0", q0)
     wf = positive_scalar("wf", wf)
-    if a.ndim != 2 or a.shape[0] != 2 or b.shape != a.shape:
-        raise ValueError(f"a and b must both have shape (2, N); got {a.shape} and {b.shape}")
-    if q0.shape != (2,):
-        raise ValueError(f"q0 must have shape (2,); got {q0.shape}")
+    if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 1 or b.shape != a.shape:
+        raise ValueError(f"a and b must both have shape (n, N), one row per joint; got {a.shape} and {b.shape}")
+    if q0.shape != (a.shape[0],):
+        raise ValueError(f"q0 must have shape ({a.shape[0]},), one offset per joint; got {q0.shape}")
     w = wf * np.arange(1, a.shape[1] + 1)
 
     def fn(t):

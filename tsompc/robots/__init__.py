@@ -9,17 +9,20 @@
 Modules: :mod:`~tsompc.robots.model` (:class:`Robot`, :func:`two_link`, :func:`ur5`, the pinocchio
 dynamics), :mod:`~tsompc.robots.fast` (the compiled fast path, checked against pinocchio),
 :mod:`~tsompc.robots.plant` (:class:`RobotPlant`), :mod:`~tsompc.robots.mpc` (:class:`RobotMPC`,
-:class:`CvxpyRobotMPC`, :func:`robot_step`), :mod:`~tsompc.robots.ctc` (:class:`RobotCTC`).
+:class:`CvxpyRobotMPC`), :mod:`~tsompc.robots.ctc` (:class:`RobotCTC`), :mod:`~tsompc.robots.tasks`
+(:func:`robot_step`, :func:`robot_fourier`: the paper's two tasks), :mod:`~tsompc.robots.study` (the fair
+tuning study of MPC against CTC on every robot, ``python -m tsompc robots``).
 pinocchio is imported when a robot is built.
 """
 
 from .ctc import RobotCTC
 from .model import (GRAVITY, ROBOTS, UR5_START, Robot, coriolis_matrix, example_robot_data_path,
                     forward_dynamics, gravity_vector, mass_matrix, robot_by_name, two_link, ur5)
-from .mpc import GRAVITY_MODES, CvxpyRobotMPC, RobotMPC, robot_model_matrices, robot_step, torque_limits
+from .mpc import GRAVITY_MODES, CvxpyRobotMPC, RobotMPC, robot_model_matrices, torque_limits
 from .plant import RobotPlant
+from .tasks import fourier_scale, robot_fourier, robot_step
 
 __all__ = ["Robot", "two_link", "ur5", "robot_by_name", "ROBOTS", "mass_matrix", "coriolis_matrix",
            "gravity_vector", "forward_dynamics", "example_robot_data_path", "UR5_START", "GRAVITY",
            "RobotPlant", "RobotMPC", "CvxpyRobotMPC", "GRAVITY_MODES", "robot_model_matrices", "robot_step",
-           "torque_limits", "RobotCTC"]
+           "robot_fourier", "fourier_scale", "torque_limits", "RobotCTC"]

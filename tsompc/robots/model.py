@@ -36,6 +36,7 @@ import numpy as np
 
 from .._validation import finite_array, nonnegative_scalar, scalar_in
 from ..arm import LENGTH_RANGE, MASS_RANGE
+from ..names import ROBOT_NAMES
 
 __all__ = ["Robot", "two_link", "ur5", "robot_by_name", "ROBOTS", "mass_matrix", "coriolis_matrix",
            "gravity_vector", "forward_dynamics", "example_robot_data_path", "UR5_START", "GRAVITY"]
@@ -48,7 +49,7 @@ UR5_START = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
 #: Rated payload of the UR5 in kg (Universal Robots' data sheet).
 UR5_RATED_PAYLOAD = 5.0
 #: Names accepted by :func:`robot_by_name`.
-ROBOTS = ("two-link", "two-link-vertical", "ur5-3", "ur5-6")
+ROBOTS = ROBOT_NAMES
 
 
 def _pin():

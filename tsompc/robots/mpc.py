@@ -70,7 +70,7 @@ from .model import Robot
 from .plant import RobotPlant, robot_dopri_zoh
 
 __all__ = ["RobotMPC", "CvxpyRobotMPC", "GRAVITY_MODES", "robot_mpc_design", "robot_model_matrices",
-           "robot_step", "torque_limits"]
+           "torque_limits"]
 
 #: How the MPC treats gravity (see the module docstring).
 GRAVITY_MODES = ("feedforward", "affine", "ignore")
@@ -136,25 +136,6 @@ def _window(robot, x, r, P, horizon):
         raise ValueError(f"r has the wrong shape; expected ({horizon + 1}, {n2}) (the reference from k to "
                          f"k + horizon), got {r.shape}")
     return np.ascontiguousarray(x), np.ascontiguousarray(r)
-
-
-def robot_step(robot: Robot, amplitude=1.0) -> Trajectory:
-    """The paper's step for a robot: every joint from its start ``robot.q0`` to ``q0 + amplitude``
-    (a number or one per joint, rad) at ``t = 0``, zero rate and acceleration."""
-    n = robot.dof
-    amp = finite_array("amplitude", amplitude)
-    amp = np.full(n, float(amp)) if amp.ndim == 0 else amp
-    if amp.shape != (n,):
-        raise ValueError(f"amplitude must be a number or one per joint, shape ({n},); got {amp.shape}")
-    target = robot.q0 + amp
-    bad = (target < robot.q_min) | (target > robot.q_max)
-    if bad.any():
-        raise ValueError(f"amplitude takes joints {np.flatnonzero(bad).tolist()} beyond their position limits")
-
-    def fn(t):
-        z = np.zeros(t.shape + (n,))
-        return z + target, z.copy(), z.copy()
-    return Trajectory(f"step {robot.name}", fn)
 
 
 # --------------------------------------------------------------------------------------

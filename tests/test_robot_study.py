@@ -1,0 +1,202 @@
+"""tsompc.robots.tasks and tsompc.robots.study: the paper's tasks on n-joint robots, the robot study's
+protocol, seeds, objective, files and command (the committed results: tests/test_robot_results.py)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from tsompc import PAPER_FOURIER, fourier  # noqa: E402
+from tsompc.closed_loop import Response  # noqa: E402
+from tsompc.fair import FAIR_BOXES, fair_seed  # noqa: E402
+from tsompc.names import ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS  # noqa: E402
+from tsompc.robots import fourier_scale, robot_fourier, robot_step, two_link, ur5  # noqa: E402
+from tsompc.robots import study as S  # noqa: E402
+from tsompc.robots import tasks  # noqa: E402
+from tsompc.runner import unit_seed  # noqa: E402
+
+
+def test_the_robot_fourier_trajectory_of_the_papers_arm_is_eq12():
+    t = np.linspace(0.0, 4 * np.pi, 301)
+    for got, want in zip(robot_fourier(two_link())(t), fourier(**PAPER_FOURIER)(t)):
+        assert np.array_equal(got, want)
+    assert np.array_equal(fourier_scale(two_link(vertical=True)), [1.0, 1.0])
+
+
+def test_the_scaled_fourier_trajectory_keeps_its_fractions_of_the_ur5_limits():
+    rob = ur5(6)
+    s = fourier_scale(rob)
+    assert np.all((s > 0) & (s < 1))
+    t = np.linspace(0.0, 4 * np.pi, 8001)
+    q, qd, _ = robot_fourier(rob)(t)
+    half = (rob.q_max - rob.q_min) / 2
+    exc = np.abs(q - rob.q0).max(axis=0) / half
+    rate = np.abs(qd).max(axis=0) / rob.qd_max
+    assert np.all(exc <= tasks.RANGE_FRACTION * (1 + 1e-6)) and np.all(rate <= tasks.RATE_FRACTION * (1 + 1e-6))
+    # every joint is held by one of the two rules, within the sampling of the extremes
+    assert np.all(np.maximum(exc / tasks.RANGE_FRACTION, rate / tasks.RATE_FRACTION) > 1 - 1e-4)
+    assert np.all((q > rob.q_min) & (q < rob.q_max))
+    # joints alternate the paper's two profiles
+    a = np.asarray(PAPER_FOURIER["a"])
+    ref = fourier(a[[0, 1, 0]] * s[:3, None], np.asarray(PAPER_FOURIER["b"])[[0, 1, 0]] * s[:3, None],
+                  rob.q0[:3] + np.asarray(PAPER_FOURIER["q0"])[[0, 1, 0]] * s[:3], 0.5)
+    assert np.allclose(ref(t)[0], q[:, :3], rtol=0, atol=1e-15)
+
+
+def test_eq12_for_n_joints_has_exact_derivatives():
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(3, 4)), rng.normal(size=(3, 4))
+    ref = fourier(a, b, [0.1, -0.2, 0.3], 0.5)
+    t, h = np.linspace(0, 10, 7), 1e-6
+    q, qd, qdd = ref(t)
+    assert q.shape == (7, 3)
+    assert np.allclose((ref(t + h)[0] - ref(t - h)[0]) / (2 * h), qd, atol=1e-7)
+    assert np.allclose((ref(t + h)[1] - ref(t - h)[1]) / (2 * h), qdd, atol=1e-7)
+
+
+def test_robot_step_refuses_a_target_beyond_the_limits():
+    with pytest.raises(ValueError, match=r"beyond their position limits"):
+        robot_step(ur5(3), amplitude=[0.0, 0.0, 2.0])           # elbow from pi/2 to pi/2 + 2 > pi
+    with pytest.raises(ValueError, match="robot must be a tsompc.robots.Robot"):
+        robot_step("ur5-3")
+
+
+def test_boxes_are_the_fair_ranges_per_joint():
+    mpc, ctc = S.robot_box("ur5-6", "mpc"), S.robot_box("ur5-6", "ctc")
+    assert mpc["names"] == ("Qd", "R1", "R2", "R3", "R4", "R5", "R6")
+    assert ctc["names"] == tuple(f"k{x}{j}" for j in range(1, 7) for x in "pd")
+    f = FAIR_BOXES
+    assert mpc["lower"][0] == f["mpc"]["lower"][0] and mpc["upper"][1:] == (f["mpc"]["upper"][1],) * 6
+    assert ctc["lower"] == (-1.0,) * 12 and ctc["upper"] == (f["ctc"]["upper"][0], f["ctc"]["upper"][1]) * 6
+    assert S.robot_box("two-link", "mpc")["names"] == ("Qd", "R1", "R2")
+
+
+def test_designs_build_the_papers_structure_for_n_joints():
+    y = np.array([[-1.0, -3.0, -4.0, -5.0]])
+    X = S.designs("ur5-3", "mpc", y)
+    mpc = S.controller("ur5-3", "mpc", X)
+    assert np.allclose(mpc.Q, [[1, 1, 1, 0.1, 0.1, 0.1]]) and np.allclose(mpc.R, [[1e-3, 1e-4, 1e-5]])
+    assert np.array_equal(mpc.u_max, ur5(3).u_max) and mpc.horizon == S.HORIZON and mpc.Ts == S.TS
+    ctc = S.controller("ur5-3", "ctc", S.designs("ur5-3", "ctc", np.log10([[10, 2, 20, 3, 30, 4]])))
+    assert np.allclose(ctc.kp, [[10, 20, 30]]) and np.allclose(ctc.kd, [[2, 3, 4]])
+    assert np.array_equal(S.designs("ur5-3", "mpc", [[5.0, -20.0, 0.0, 0.0]]), [[100.0, 1e-14, 1.0, 1.0]])
+    with pytest.raises(ValueError, match=r"Y must have shape \(m, 4\)"):
+        S.designs("ur5-3", "mpc", [[0.0, 0.0]])
+    with pytest.raises(ValueError, match="robot must be one of"):
+        S.designs("ur10", "mpc", y)
+
+
+def test_seeds_are_their_own_key():
+    seen = set()
+    for k, rob in enumerate(ROBOT_NAMES):
+        for c in STUDY_CONTROLLERS:
+            seed = S.robot_seed(2022, rob, "tso", c, 0)
+            assert seed == unit_seed(2022, (0, STUDY_CONTROLLERS.index(c), 0, 5, k))
+            seen.add(seed)
+            seen.add(S.front_seed(2022, rob, c, 0))
+    seen.add(fair_seed(2022, "tso", "mpc", "fod", 0))
+    assert len(seen) == 4 * 2 * 2 + 1
+    with pytest.raises(ValueError, match="optimizer must be one of"):
+        S.robot_seed(2022, "ur5-3", "pso", "mpc", 0)
+
+
+def _response(q, qd, target, stopped=False):
+    """A synthetic one-loop response of the three-joint UR5 at rest targets."""
+    K = len(q) - 1
+    x = np.concatenate([q, qd], axis=1)[None]
+    r = np.tile(np.concatenate([target, np.zeros(3)]), (K + 1, 1))
+    return Response(t=np.arange(K + 1) * S.TS, x=x, u=np.zeros((1, K, 3)), r=r, diverged=np.array([stopped]),
+                    diverged_at=np.array([K if stopped else -1]))
+
+
+def test_a_step_beyond_a_velocity_limit_is_rejected_and_graded():
+    rob = S.model("ur5-3")
+    target = rob.q0 + 1.0
+    K = 300
+    s = np.clip(np.arange(K + 1) / 40.0, 0, 1)[:, None]
+    q = rob.q0 + s * 1.0
+    qd = np.gradient(q, S.TS, axis=0)
+    slow = _response(q, qd, target)
+    assert S.within_limits(slow, "ur5-3")[0] and np.isfinite(S.penalised(slow, "ur5-3")[0])
+    assert S.penalised(slow, "ur5-3")[0] == S._fod(slow, "ur5-3")[0] < S.PENALTY
+    fast = _response(q, qd * 0 + np.where(np.arange(K + 1)[:, None] == 10, 4.0, 0.0), target)
+    assert not S.within_limits(fast, "ur5-3")[0]
+    assert S._fod(fast, "ur5-3")[0] == np.inf
+    assert S.penalised(fast, "ur5-3")[0] == pytest.approx(S.PENALTY + 4.0 / 3.15 - 1.0)
+    short = _response(rob.q0 + s * 0.5, np.zeros_like(q), target, stopped=True)
+    assert S.penalised(short, "ur5-3")[0] == pytest.approx(S.PENALTY + 3 * 0.5 + 1.0)
+
+
+def test_a_run_is_reproducible_and_measures_its_design():
+    row, scan = S.run_one("two-link-vertical", "random", "mpc", 1, n_agents=6, n_iter=2)
+    again, scan2 = S.run_one("two-link-vertical", "random", "mpc", 1, n_agents=6, n_iter=2)
+    assert row.keys() == set(S.ROBOT_COLUMNS) and row == again or all(
+        row[k] == again[k] or (pd.isna(row[k]) and pd.isna(again[k])) for k in row)
+    pd.testing.assert_frame_equal(scan, scan2)
+    assert row["success"] and row["nfev"] == 12 and row["dof"] == 2
+    assert row["fod"] == row["value"] and np.isnan(row["kp1"]) and np.isnan(row["R3"])
+    assert list(scan["fraction"]) == list(S.PAYLOAD_FRACTIONS)
+    assert scan["payload"].iloc[-1] == S.model("two-link-vertical").rated_payload
+    assert scan["fod"].iloc[0] == row["fod"]
+    assert 0 < row["u_ratio"] <= 1 + 1e-12 and np.isfinite(row["track_rms"])
+    x = np.array([row[p] for p in S.parameter_names("two-link-vertical", "mpc")])
+    assert S.evaluate("two-link-vertical", "mpc", x[None])["fod"].iloc[0] == row["fod"]
+
+
+def test_run_one_rejects_bad_arguments():
+    with pytest.raises(ValueError, match=r"budget must be an integer in \[1, n_agents \* n_iter = 8\]"):
+        S.run_one("ur5-3", "tso", "mpc", 0, n_agents=4, n_iter=2, budget=9)
+    with pytest.raises(ValueError, match="controller must be one of"):
+        S.run_one("ur5-3", "tso", "pid", 0)
+    with pytest.raises(ValueError, match="payload must be"):
+        S.step_response("ur5-3", "mpc", np.ones((1, 4)), payload=-1.0)
+
+
+def test_run_robots_resumes_and_records_its_setting(tmp_path, monkeypatch):
+    kw = dict(robots=["two-link-vertical"], optimizers=["random"], controllers=["mpc"], seeds=1, n_agents=4,
+              n_iter=2)
+    runs = S.run_robots(tmp_path, **kw)
+    assert len(runs) == 1 and (tmp_path / S.ROBOTS_FILE).exists()
+    payload = S.load_payload(tmp_path / S.PAYLOAD_FILE)
+    assert len(payload) == len(S.PAYLOAD_FRACTIONS)
+    record = json.loads((tmp_path / "robots_provenance.json").read_text())
+    assert record["budget"] == 8 and record["sessions"][0]["status"] == "completed"
+    assert record["boxes"]["ur5-6"]["mpc"]["names"] == list(S.robot_box("ur5-6", "mpc")["names"])
+
+    def boom(*args, **kwargs):
+        raise AssertionError(f"a stored run was recomputed: {args}")
+
+    monkeypatch.setattr(S, "run_one", boom)
+    again = S.run_robots(tmp_path, **kw)
+    pd.testing.assert_frame_equal(again.reset_index(drop=True), S.load_robots(tmp_path / S.ROBOTS_FILE))
+    with pytest.raises(ValueError, match="another setting"):
+        S.run_robots(tmp_path, **{**kw, "n_iter": 3})
+    with pytest.raises(ValueError, match="robots must be distinct names"):
+        S.run_robots(tmp_path, **{**kw, "robots": ["ur5-3", "ur5-3"]})
+
+
+def test_a_tiny_robot_front_is_non_dominated_and_reproducible():
+    front = S.run_robot_front("two-link-vertical", "mpc", 0, pop_size=8, n_gen=2)
+    again = S.run_robot_front("two-link-vertical", "mpc", 0, pop_size=8, n_gen=2)
+    pd.testing.assert_frame_equal(front, again)
+    assert len(front) >= 1 and list(front.columns) == list(S.FRONT_COLUMNS)
+    F = front[list(S.FRONT_OBJECTIVES)].to_numpy(float)
+    for i in range(len(F)):
+        assert not np.any(np.all(F <= F[i], axis=1) & np.any(F < F[i], axis=1))
+    y = front[["y1", "y2", "y3"]].to_numpy(float)
+    assert np.allclose(S.front_objectives("two-link-vertical", "mpc", y).to_numpy(float), F, rtol=1e-9, atol=0)
+
+
+def test_the_command_runs_a_tiny_study_and_refuses_bad_options(tmp_path, capsys):
+    from tsompc.cli import main
+
+    base = ["robots", "--out", str(tmp_path), "--robots", "two-link-vertical", "--controllers", "ctc",
+            "--optimizers", "random", "--seeds", "1", "--no-progress"]
+    assert main([*base, "--n-agents", "4", "--n-iter", "2"]) == 0
+    assert len(S.load_robots(tmp_path / S.ROBOTS_FILE)) == 1
+    assert main([*base, "--fronts", "--budget", "5"]) == 2
+    assert "--budget, --n-agents and --n-iter do not apply to --fronts" in capsys.readouterr().err
+    assert STUDY_OPTIMIZERS.index("tso") == 0

@@ -1,0 +1,629 @@
+"""The fair comparison on real manipulators: TSO-tuned LPV-MPC against CTC, robot by robot.
+
+    row, payload = run_one("ur5-3", "tso", "mpc", 0)          # one tuning run, from its seed alone
+    runs = run_robots(out, seeds=10, jobs=2)                   # writes out/robots.csv, robots_payload.csv
+    front = run_robot_front("ur5-6", "ctc", 0)                 # NSGA-II: FoD against peak torque and effort
+    fronts = run_robot_fronts(out, seeds=3, jobs=2)            # writes out/robots_fronts.csv
+
+The protocol of :mod:`tsompc.fair` carried to an n-joint robot (:data:`ROBOT_NAMES`):
+
+* **The same actuator.** Both controllers are bounded by the robot's own per-joint effort limits
+  (``robot.u_max``: 500 N m on the paper's arm, 150/150/150/28/28/28 N m on the UR5).
+* **The same task and measure.** The paper's step, every joint +1 rad from the robot's start pose
+  (:func:`~tsompc.robots.robot_step`), for :data:`DURATION` s; Eq 9's FoD as printed with the
+  conventions of the fair study (:data:`tsompc.fair.FAIR_PROTOCOL`: 2 % band, rise to 90 %, the
+  settling time of the last sample outside the band, links summed), on the motion from the start.
+* **An accurate plant.** :class:`~tsompc.robots.RobotPlant` (Dormand-Prince under a zero-order hold
+  at ``Ts = 0.01`` s), not the paper's forward-Euler simulator: what is asked here is whether the
+  verdict holds on a robot, not on the paper's artefact. The MPC predicts with the exact ZOH of the
+  LPV model and gravity feed-forward (:class:`~tsompc.robots.RobotMPC`, ``Hp = 10``); the CTC has
+  gravity compensation (:class:`~tsompc.robots.RobotCTC`).
+* **Boxes that do not bind**, the fair study's per joint, in log10 (:func:`robot_box`): the MPC
+  searches the paper's structure, one rate weight ``Qd`` shared by the joints (the angle weight is 1,
+  fixing the scale the argmin does not see) and one input weight ``R_j`` per joint, ``1 + n`` numbers;
+  the CTC one ``kp_j, kd_j`` pair per joint, ``2 n`` numbers. Every design records where it ended in
+  its box; the lower ends of the MPC's weights stand for weight 0 (:data:`PHYSICAL_BOUNDS`).
+* **The robot's limits.** A design whose step takes a joint beyond its position or velocity limits
+  is rejected (FoD inf, :func:`within_limits`): neither controller enforces the velocity limits
+  (3.15-3.2 rad/s on the UR5), a real drive would stop the arm, and unbounded, the MPC tuned with
+  the torque alone in its box moves the UR5 at over three times them.
+* **One graded objective.** The optimizers minimise Eq 9's FoD where it is defined, and
+  :data:`PENALTY` plus a grade of how far a design is from settling within the limits where it is not
+  (:func:`penalised`), so that an infeasible first population can be ranked; a run whose best design
+  is not feasible is not a success and records no design.
+* **Equal budgets.** Every optimizer gets the paper's 30 agents x 50 iterations = 1500 evaluations,
+  cut by :func:`tsompc.study.capped_best` as in the fair study.
+
+Every tuned design is then measured beyond its objective: ITAE, peak torque as a fraction of each
+joint's limit (``u_ratio``, 1 = a joint saturates), energy ``int |u|^2 dt``, peak rate as a fraction
+of the joint's velocity limit (``qd_ratio``, which neither controller enforces), the Fourier
+trajectory of Eq 12 scaled to the robot (:func:`~tsompc.robots.robot_fourier`; RMS and largest error
+after :data:`TRANSIENT` s) and, as the robot's robustness test, a payload at the tool from 0 to the
+rated one (:data:`PAYLOAD_FRACTIONS`) with the controller's model kept nominal (``robots_payload.csv``).
+
+Run ``r`` of an optimizer, a controller and a robot has the seed
+``SeedSequence(root_seed, spawn_key=(i, j, r, 5, k))`` (``i, j`` the indices in
+:data:`~tsompc.names.STUDY_OPTIMIZERS` and :data:`~tsompc.names.STUDY_CONTROLLERS`, ``k`` in
+:data:`ROBOT_NAMES`); a front's NSGA-II seed is ``spawn_key=(6, j, seed, k)``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from .._validation import nonnegative_scalar, positive_int
+from ..fair import BOUND_MARGIN, FAIR_BOXES, FAIR_PROTOCOL
+from ..names import ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+from ..protocol import demerit, measure
+
+__all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "PAYLOAD_FRACTIONS", "TRANSIENT",
+           "TRACK_DURATION", "MAX_JOINTS", "PHYSICAL_BOUNDS", "ROBOTS_FILE", "PAYLOAD_FILE", "FRONTS_FILE",
+           "ROBOT_COLUMNS", "PAYLOAD_COLUMNS", "FRONT_COLUMNS", "FRONT_OBJECTIVES", "robot_seed", "front_seed",
+           "robot_box", "parameter_names", "stop_bounds", "within_limits", "penalised", "PENALTY", "QD_STOP", "QD_STOP_UNLIMITED", "designs", "controller", "step_response", "evaluate", "objective",
+           "track", "payload_scan", "run_one", "run_robots", "load_robots", "load_payload", "box_position",
+           "bounds_hit", "run_robot_front", "run_robot_fronts", "load_robot_fronts", "model"]
+
+#: Default optimizers of the robot study: TSO and two baselines of :data:`~tsompc.names.STUDY_OPTIMIZERS`.
+ROBOT_OPTIMIZERS = ("tso", "cmaes", "random")
+#: Length of the tuned step in s; sampling period in s; the MPC's horizon.
+DURATION, TS, HORIZON = 3.0, 0.01, 10
+#: Payloads of the robustness scan, as fractions of the robot's rated payload.
+PAYLOAD_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Length of the Fourier tracking run (one period of Eq 12, 4 pi s) and the transient it skips, in s.
+TRACK_DURATION, TRANSIENT = 4.0 * np.pi, 2.0
+#: The widest robot of the study (columns of the CSV files exist for this many joints).
+MAX_JOINTS = 6
+#: Divergence thresholds on the joint rates: this many times the largest velocity limit, or this many
+#: rad/s on a robot without velocity limits (:func:`stop_bounds`).
+QD_STOP, QD_STOP_UNLIMITED = 1.5, 300.0
+#: The tuned objective of a design that does not settle within the limits starts here (:func:`penalised`).
+PENALTY = 100.0
+#: The measuring conventions of Eq 9 (those of the fair study).
+METRICS = FAIR_PROTOCOL
+ROBOTS_FILE, PAYLOAD_FILE, ROBOTS_PROVENANCE = "robots.csv", "robots_payload.csv", "robots_provenance.json"
+FRONTS_FILE, FRONTS_PROVENANCE = "robots_fronts.csv", "robots_fronts_provenance.json"
+#: The objectives of a robot's front, all minimised: Eq 9's FoD, the peak torque as a fraction of the
+#: joints' limits, the energy of the step.
+FRONT_OBJECTIVES = ("fod", "u_ratio", "u_l2")
+_ROBOT_KEY, _FRONT_KEY = 5, 6
+_PARAMS = ("Qd", *(f"R{j}" for j in range(1, MAX_JOINTS + 1)),
+           *(f"k{x}{j}" for j in range(1, MAX_JOINTS + 1) for x in ("p", "d")))
+_Y = tuple(f"y{i}" for i in range(1, 2 * MAX_JOINTS + 1))
+_POS = tuple(f"pos{i}" for i in range(1, 2 * MAX_JOINTS + 1))
+_MEASURES = ("fod", "itae", "u_peak", "u_ratio", "u_l2", "qd_ratio", "ts_max", "overshoot_max")
+_TRACK = ("track_rms", "track_max", "track_u_ratio", "track_stopped")
+#: Columns of ``robots.csv``: one tuning run per row.
+ROBOT_COLUMNS = ("robot", "dof", "controller", "optimizer", "replicate", "seed", "budget", "value", "success",
+                 "nfev", *_MEASURES, *_TRACK, *_PARAMS, *_Y, *_POS, "bound_hit", "bound_params", "value_full",
+                 "nfev_full", "tsompc_version")
+#: Columns of ``robots_payload.csv``: one tuned design at one payload per row.
+PAYLOAD_COLUMNS = ("robot", "controller", "optimizer", "replicate", "fraction", "payload", "fod", "itae",
+                   "u_ratio", "final_error", "settled", "stopped")
+#: Columns of ``robots_fronts.csv``: one non-dominated design per row.
+FRONT_COLUMNS = ("robot", "dof", "controller", "seed", "point", *FRONT_OBJECTIVES, *_PARAMS, *_Y, "pop_size",
+                 "n_gen", "n_evals", "tsompc_version")
+_KEY = ["robot", "controller", "optimizer", "replicate"]
+#: Bounds that stand for weight 0 (as in :data:`tsompc.fair.PHYSICAL_BOUNDS`): the MPC's rate and
+#: input weights at their lower ends.
+PHYSICAL_BOUNDS = {"mpc": {"Qd", *(f"R{j}" for j in range(1, MAX_JOINTS + 1))}, "ctc": set()}
+
+
+def _choice(name, value, allowed):
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+@functools.lru_cache(maxsize=64)
+def model(name: str, payload: float = 0.0):
+    """The robot ``name`` of :data:`ROBOT_NAMES` with ``payload`` kg at its tool (built once, cached)."""
+    from .model import robot_by_name
+
+    return robot_by_name(_choice("robot", name, ROBOT_NAMES), float(payload))
+
+
+def robot_seed(root_seed: int, robot: str, optimizer: str, controller: str, replicate: int) -> int:
+    """The integer seed of one tuning run: ``SeedSequence(root_seed, spawn_key=(i, j, r, 5, k))``."""
+    from ..runner import unit_seed
+
+    root = positive_int("root_seed", root_seed, minimum=0)
+    k = ROBOT_NAMES.index(_choice("robot", robot, ROBOT_NAMES))
+    i = STUDY_OPTIMIZERS.index(_choice("optimizer", optimizer, STUDY_OPTIMIZERS))
+    j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
+    return unit_seed(root, (i, j, positive_int("replicate", replicate, minimum=0), _ROBOT_KEY, k))
+
+
+def front_seed(root_seed: int, robot: str, controller: str, seed: int) -> int:
+    """NSGA-II's seed for one robot front: ``SeedSequence(root_seed, spawn_key=(6, j, seed, k))``."""
+    from ..runner import unit_seed
+
+    root = positive_int("root_seed", root_seed, minimum=0)
+    k = ROBOT_NAMES.index(_choice("robot", robot, ROBOT_NAMES))
+    j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
+    return unit_seed(root, (_FRONT_KEY, j, positive_int("seed", seed, minimum=0), k))
+
+
+def parameter_names(robot: str, controller: str) -> tuple[str, ...]:
+    """The searched parameters: MPC ``Qd, R1..Rn``; CTC ``kp1, kd1, ..., kpn, kdn``."""
+    n = model(robot).dof
+    if _choice("controller", controller, STUDY_CONTROLLERS) == "mpc":
+        return ("Qd", *(f"R{j}" for j in range(1, n + 1)))
+    return tuple(f"k{x}{j}" for j in range(1, n + 1) for x in ("p", "d"))
+
+
+def robot_box(robot: str, controller: str) -> dict:
+    """The log10 search box of ``controller`` on ``robot``: the fair study's ranges per joint
+    (:data:`tsompc.fair.FAIR_BOXES`: ``Qd`` as ``Q1``, every ``R_j`` as ``R1``, every ``kp_j, kd_j``
+    as ``kp1, kd1``). Returns ``{"names", "lower", "upper"}``."""
+    names = parameter_names(robot, controller)
+    fair = FAIR_BOXES[controller]
+    span = dict(zip(fair["names"], zip(fair["lower"], fair["upper"])))
+    source = {"Qd": "Q1"} if controller == "mpc" else {}
+    ranges = [span[source.get(p, "R1" if p.startswith("R") else p[:2] + "1")] for p in names]
+    return {"names": names, "lower": tuple(float(lo) for lo, _ in ranges),
+            "upper": tuple(float(hi) for _, hi in ranges)}
+
+
+def _bounds(robot, controller):
+    b = robot_box(robot, controller)
+    return np.array(b["lower"]), np.array(b["upper"])
+
+
+def designs(robot: str, controller: str, Y) -> np.ndarray:
+    """The physical designs ``10**Y`` (m, d) of searched points ``Y`` (m, d), clipped to the box."""
+    lb, ub = _bounds(robot, controller)
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim != 2 or Y.shape[1] != lb.size:
+        raise ValueError(f"Y must have shape (m, {lb.size}) for the {controller} of {robot}; got {Y.shape}")
+    return 10.0 ** np.clip(Y, lb, ub)
+
+
+def controller(robot: str, kind: str, X, payload_model: float = 0.0):
+    """The controllers (one per row of the physical designs ``X``) on ``robot``'s nominal model, at its
+    own torque limits: :class:`~tsompc.robots.RobotMPC` with ``Q = (1,..,1, Qd,..,Qd)``,
+    ``R = (R1..Rn)``, or :class:`~tsompc.robots.RobotCTC` with ``kp_j, kd_j``."""
+    from .ctc import RobotCTC
+    from .mpc import RobotMPC
+
+    rb = model(robot, payload_model)
+    n = rb.dof
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    if X.shape[1] != len(parameter_names(robot, kind)):
+        raise ValueError(f"X must have {len(parameter_names(robot, kind))} columns for the {kind} of {robot}; "
+                         f"got {X.shape[1]}")
+    if kind == "mpc":
+        Q = np.hstack([np.ones((len(X), n)), np.repeat(X[:, :1], n, axis=1)])
+        return RobotMPC(rb, Q, X[:, 1:], horizon=HORIZON, Ts=TS, on_failure="nan")
+    return RobotCTC(rb, X[:, 0::2], X[:, 1::2])
+
+
+def stop_bounds(robot: str) -> tuple[float, float]:
+    """The divergence thresholds ``(q_bound, qd_bound)`` of the study's loops on ``robot``: 100 rad, and
+    :data:`QD_STOP` times the largest velocity limit (:data:`QD_STOP_UNLIMITED` rad/s for a robot
+    without velocity limits). A loop that passes them is stopped (a design that exceeds a velocity
+    limit is rejected in any case, :func:`within_limits`); the thresholds only spare the plant the
+    substeps of a runaway."""
+    qd = model(robot).qd_max
+    return 100.0, float(QD_STOP * qd.max()) if np.all(np.isfinite(qd)) else QD_STOP_UNLIMITED
+
+
+def _run(robot: str, kind: str, X, reference, duration: float, payload: float = 0.0):
+    from ..closed_loop import simulate
+    from .plant import RobotPlant
+
+    ctrl = controller(robot, kind, X)
+    plant = RobotPlant(model(robot, payload), Ts=TS)
+    q_bound, qd_bound = stop_bounds(robot)
+    if kind == "mpc":
+        return ctrl.simulate(plant, reference, duration, q_bound=q_bound, qd_bound=qd_bound)
+    return simulate(ctrl, plant, reference, duration, x0=model(robot).x0, q_bound=q_bound, qd_bound=qd_bound)
+
+
+def step_response(robot: str, kind: str, X, payload: float = 0.0):
+    """The closed-loop step of :data:`DURATION` s of designs ``X`` (a :class:`~tsompc.closed_loop.Response`),
+    on the plant with ``payload`` kg at the tool, the controller's model nominal."""
+    from .tasks import robot_step
+
+    payload = nonnegative_scalar("payload", payload)
+    return _run(robot, kind, X, robot_step(model(robot)), DURATION, payload)
+
+
+def within_limits(resp, robot: str) -> np.ndarray:
+    """Whether each loop of ``resp`` kept every joint within its position and velocity limits (P,);
+    False for a loop that stopped."""
+    rb = model(robot)
+    n = rb.dof
+    x = np.nan_to_num(np.asarray(resp.x, dtype=float), nan=np.inf)
+    q, qd = x[:, :, :n], np.abs(x[:, :, n:])
+    ok = np.all((q >= rb.q_min) & (q <= rb.q_max) & (qd <= rb.qd_max), axis=(1, 2))
+    return ok & ~np.asarray(resp.stopped)
+
+
+def _fod(resp, robot: str, metrics=None) -> np.ndarray:
+    """Eq 9's FoD of the motion from the start; inf where a joint left its limits (a real drive stops)."""
+    m = measure(resp, METRICS, 1.0, start=model(robot).q0) if metrics is None else metrics
+    return np.where(within_limits(resp, robot), demerit(resp, METRICS, m), np.inf)
+
+
+def _measures(resp, robot: str) -> pd.DataFrame:
+    from ..metrics import error_indices
+
+    rb = model(robot)
+    m = measure(resp, METRICS, 1.0, start=rb.q0)
+    alive = ~np.asarray(resp.stopped)
+    u = np.nan_to_num(np.asarray(resp.u, dtype=float), nan=np.inf)
+    peak = np.abs(u).max(axis=1)                                     # (P, n)
+    qd = np.abs(np.nan_to_num(resp.x[:, :, rb.dof:], nan=np.inf)).max(axis=1)
+    itae = np.full(alive.size, np.inf)
+    if alive.any():
+        itae[alive] = error_indices(resp.t, resp.error[alive], axis=1, joint_axis=2, combine="sum",
+                                    rule=METRICS.index_rule).itae
+    with np.errstate(invalid="ignore"):
+        qd_ratio = (qd / rb.qd_max).max(axis=1) if np.all(np.isfinite(rb.qd_max)) else np.full(alive.size, np.nan)
+    out = pd.DataFrame({"fod": _fod(resp, robot, m), "itae": itae, "u_peak": peak.max(axis=1),
+                        "u_ratio": (peak / rb.u_max).max(axis=1), "u_l2": (u * u).sum(axis=(1, 2)) * TS,
+                        "qd_ratio": qd_ratio, "ts_max": np.asarray(m.settling_time).max(axis=1),
+                        "overshoot_max": np.asarray(m.overshoot).max(axis=1)})
+    for col in ("u_peak", "u_ratio", "u_l2", "qd_ratio", "ts_max", "overshoot_max"):
+        out.loc[~alive, col] = np.inf
+    return out
+
+
+def evaluate(robot: str, kind: str, X, payload: float = 0.0) -> pd.DataFrame:
+    """The step's measures of physical designs ``X`` (m, d): ``fod`` (Eq 9; inf for a design whose step
+    leaves a joint's position or velocity limits, :func:`within_limits`), ``itae``, ``u_peak`` (N m),
+    ``u_ratio`` (largest peak torque / limit over the joints), ``u_l2`` (N^2 m^2 s), ``qd_ratio``
+    (largest peak rate / velocity limit; NaN for a robot without them), ``ts_max`` (s) and
+    ``overshoot_max`` (% of the step) over the joints. inf for a loop that diverged or whose solver failed
+    (``fod`` also for one that does not settle)."""
+    return _measures(step_response(robot, kind, X, payload), robot)
+
+
+def penalised(resp, robot: str) -> np.ndarray:
+    """The tuned objective of every loop of a step response (P,): Eq 9's FoD where it is finite (the
+    step settles within the joints' limits), else :data:`PENALTY` plus how far the loop is from that:
+    the largest rate over its velocity limit minus 1 (when above), the largest excursion beyond a
+    position limit (rad), the summed final angle error (rad), and 1 for a loop that was stopped.
+
+    The grade lets every optimizer climb out of an infeasible start (with inf alone, a population
+    entirely infeasible cannot be ranked: on the UR5 a CTC is feasible in under 1 % of its box).
+    """
+    rb = model(robot)
+    n = rb.dof
+    fod = _fod(resp, robot)
+    x = np.asarray(resp.x, dtype=float)
+    q, qd = x[:, :, :n], np.abs(x[:, :, n:])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        over_rate = np.where(np.isfinite(rb.qd_max), qd / rb.qd_max, 0.0).max(axis=(1, 2)) - 1.0
+    over_q = np.maximum(q - rb.q_max, rb.q_min - q).max(axis=(1, 2))
+    final = np.abs(resp.error[:, -1, :]).sum(axis=1)
+    grade = (PENALTY + np.maximum(over_rate, 0.0) + np.maximum(over_q, 0.0) + final
+             + np.asarray(resp.stopped, dtype=float))
+    return np.where(np.isfinite(fod), fod, np.nan_to_num(grade, nan=np.inf, posinf=np.inf))
+
+
+def objective(robot: str, kind: str):
+    """The population-vectorised objective ``f(Y (m, d)) -> (m,)`` the optimizers minimise:
+    :func:`penalised` on the step (Eq 9's FoD for a design that settles within the limits)."""
+    _choice("controller", kind, STUDY_CONTROLLERS)
+
+    def f(Y):
+        return penalised(step_response(robot, kind, designs(robot, kind, Y)), robot)
+
+    return f
+
+
+def track(robot: str, kind: str, x) -> dict:
+    """One design ``x`` (d,) on the robot's Fourier trajectory (:func:`~tsompc.robots.robot_fourier`) for
+    :data:`TRACK_DURATION` s from rest at ``q0``: RMS and largest angle error (rad, all joints) after
+    :data:`TRANSIENT` s, the largest peak torque / limit, and whether the loop stopped (inf errors)."""
+    from .tasks import robot_fourier
+
+    resp = _run(robot, kind, np.asarray(x, float)[None], robot_fourier(model(robot)), TRACK_DURATION)
+    stopped = bool(resp.stopped[0])
+    if stopped:
+        return {"track_rms": np.inf, "track_max": np.inf, "track_u_ratio": np.inf, "track_stopped": True}
+    e = resp.error[0][resp.t >= TRANSIENT]
+    return {"track_rms": float(np.sqrt(np.mean(e * e))), "track_max": float(np.abs(e).max()),
+            "track_u_ratio": float((np.abs(resp.u[0]).max(axis=0) / model(robot).u_max).max()),
+            "track_stopped": False}
+
+
+def payload_scan(robot: str, kind: str, x) -> pd.DataFrame:
+    """One design ``x`` (d,) on the step with ``fraction x rated`` kg at the tool for every fraction of
+    :data:`PAYLOAD_FRACTIONS`, the controller's model without payload: fod, itae, u_ratio, the largest
+    final angle error over the joints (rad; neither controller integrates, so an unmodelled load leaves
+    an offset), settled, stopped."""
+    rated = model(robot).rated_payload
+    rows = []
+    for fr in PAYLOAD_FRACTIONS:
+        resp = step_response(robot, kind, np.asarray(x, float)[None], fr * rated)
+        m = _measures(resp, robot).iloc[0]
+        rows.append({"fraction": fr, "payload": fr * rated, "fod": m["fod"], "itae": m["itae"],
+                     "u_ratio": m["u_ratio"], "final_error": float(np.abs(resp.error[0, -1]).max()),
+                     "settled": bool(np.isfinite(m["fod"])), "stopped": bool(resp.stopped[0])})
+    return pd.DataFrame(rows)
+
+
+def box_position(robot: str, kind: str, y) -> np.ndarray:
+    """Where searched points ``y`` (m, d) sit in their box: 0 at the lower bound, 1 at the upper."""
+    lb, ub = _bounds(robot, kind)
+    return (np.atleast_2d(np.asarray(y, dtype=float)) - lb) / (ub - lb)
+
+
+def bounds_hit(robot: str, kind: str, positions) -> list[list[tuple[str, str, bool]]]:
+    """Per row of box ``positions``: the ``(parameter, "lower" | "upper", physical)`` ends it lies within
+    :data:`tsompc.fair.BOUND_MARGIN` (2 %) of the box's width of; ``physical`` for a weight-0 end."""
+    names = parameter_names(robot, kind)
+    P = np.atleast_2d(np.asarray(positions, dtype=float))[:, :len(names)]
+    return [[(n, "lower" if p <= BOUND_MARGIN else "upper", bool(p <= BOUND_MARGIN and n in PHYSICAL_BOUNDS[kind]))
+             for n, p in zip(names, row) if p <= BOUND_MARGIN or p >= 1.0 - BOUND_MARGIN] for row in P]
+
+
+def _check_budget(n_agents, n_iter, budget):
+    n_agents = FAIR_PROTOCOL.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
+    n_iter = FAIR_PROTOCOL.n_iter if n_iter is None else positive_int("n_iter", n_iter)
+    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
+    if budget > n_agents * n_iter:
+        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
+    return n_agents, n_iter, budget
+
+
+def _empty_row() -> dict:
+    return {c: np.nan for c in (*_MEASURES, *_TRACK, *_PARAMS, *_Y, *_POS)}
+
+
+def run_one(robot: str, optimizer: str, kind: str, replicate: int, *, n_agents: int | None = None,
+            n_iter: int | None = None, budget: int | None = None, root_seed: int | None = None,
+            measure_design: bool = True) -> tuple[dict, pd.DataFrame]:
+    """One tuning run of ``kind`` on ``robot`` by ``optimizer`` from its own seed, cut at ``budget``.
+
+    Returns the row of :data:`ROBOT_COLUMNS` and the tuned design's payload scan (rows of
+    :data:`PAYLOAD_COLUMNS`; empty when no design settled). ``measure_design=False`` skips the
+    measures beyond the tuning (the step's, the tracking and the payload scan; a test's shortcut).
+    """
+    from ..optim import make_optimizer
+    from ..study import recorded_run
+
+    _choice("robot", robot, ROBOT_NAMES)
+    _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
+    _choice("controller", kind, STUDY_CONTROLLERS)
+    n_agents, n_iter, budget = _check_budget(n_agents, n_iter, budget)
+    seed = robot_seed(FAIR_PROTOCOL.root_seed if root_seed is None else root_seed, robot, optimizer, kind, replicate)
+    lb, ub = _bounds(robot, kind)
+    opt = make_optimizer(optimizer, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed)
+    res, Y, v, i, best = recorded_run(opt, objective(robot, kind), budget, optimizer)
+    row = {"robot": robot, "dof": model(robot).dof, "controller": kind, "optimizer": optimizer,
+           "replicate": int(replicate), "seed": seed, "budget": budget, "value": best,
+           "success": bool(best < PENALTY), "nfev": int(min(budget, v.size)), **_empty_row(),
+           "bound_hit": False, "bound_params": "", "value_full": float(res.f), "nfev_full": int(res.n_evals),
+           "tsompc_version": __version__}
+    scan = pd.DataFrame(columns=list(PAYLOAD_COLUMNS))
+    if i < 0 or not best < PENALTY:
+        return row, scan
+    y = Y[i]
+    x = designs(robot, kind, y[None])[0]
+    row.update(dict(zip(parameter_names(robot, kind), x.tolist())))
+    row.update({f"y{k + 1}": float(val) for k, val in enumerate(y)})
+    row.update({f"pos{k + 1}": float(val) for k, val in enumerate(box_position(robot, kind, y)[0])})
+    hits = bounds_hit(robot, kind, box_position(robot, kind, y))[0]
+    row.update({"bound_hit": bool(hits), "bound_params": " ".join(f"{n}:{side}" for n, side, _ in hits)})
+    if measure_design:
+        row.update(evaluate(robot, kind, x[None]).iloc[0].to_dict())
+        row.update(track(robot, kind, x))
+        scan = payload_scan(robot, kind, x).assign(robot=robot, controller=kind, optimizer=optimizer,
+                                                   replicate=int(replicate))[list(PAYLOAD_COLUMNS)]
+    return row, scan
+
+
+# ------------------------------------------------------------------------------------------
+# the study through the runner: resumable, atomic, on any joblib/dask engine
+def load_robots(path) -> pd.DataFrame:
+    """A ``robots.csv`` with its dtypes; ValueError naming the file if it is unreadable, lacks a column
+    or has an incomplete row."""
+    from ..runner import read_csv
+
+    df = read_csv(path, ROBOT_COLUMNS, complete=(*_KEY, "seed", "budget", "tsompc_version"), what="robot-study",
+                  dtype={"bound_params": str}, keep_default_na=True)
+    df["bound_params"] = df["bound_params"].fillna("")
+    for c in ("bound_hit", "success"):
+        df[c] = df[c].astype(bool)
+    df["track_stopped"] = df["track_stopped"].map({True: True, False: False, "True": True, "False": False})
+    return df[list(ROBOT_COLUMNS)]
+
+
+def load_payload(path) -> pd.DataFrame:
+    """A ``robots_payload.csv``; ValueError naming the file when it is bad."""
+    from ..runner import read_csv
+
+    df = read_csv(path, PAYLOAD_COLUMNS, complete=(*_KEY, "fraction", "payload"), what="robot payload scan")
+    for c in ("settled", "stopped"):
+        df[c] = df[c].astype(bool)
+    return df[list(PAYLOAD_COLUMNS)]
+
+
+def _order(runs: pd.DataFrame, extra=()) -> pd.DataFrame:
+    runs = runs.assign(_r=runs["robot"].map(ROBOT_NAMES.index), _c=runs["controller"].map(STUDY_CONTROLLERS.index),
+                       _p=runs["optimizer"].map(STUDY_OPTIMIZERS.index))
+    return runs.sort_values(["_r", "_c", "_p", "replicate", *extra]).drop(columns=["_r", "_c", "_p"])
+
+
+def robots_store(out):
+    """The :class:`~tsompc.runner.Store` of a robot study in ``out`` (robots.csv, robots_payload.csv)."""
+    from ..runner import Store
+
+    return Store(out, tables={"runs": ROBOTS_FILE, "payload": PAYLOAD_FILE},
+                 columns={"runs": ROBOT_COLUMNS, "payload": PAYLOAD_COLUMNS}, key=tuple(_KEY),
+                 read=lambda name, path: load_robots(path) if name == "runs" else load_payload(path),
+                 order=lambda name, df: _order(df, () if name == "runs" else ("fraction",)),
+                 provenance=ROBOTS_PROVENANCE)
+
+
+def _split(result) -> dict:
+    row, scan = result
+    return {"runs": pd.DataFrame([row], columns=list(ROBOT_COLUMNS)), "payload": scan}
+
+
+def _unit(robot, kind, optimizer, replicate, **kw):
+    return run_one(robot, optimizer, kind, replicate, **kw)
+
+
+def _setting(n_agents, n_iter, budget, robots) -> dict:
+    return json.loads(json.dumps({
+        "n_agents": n_agents, "n_iter": n_iter, "budget": budget, "duration": DURATION, "Ts": TS,
+        "horizon": HORIZON, "payload_fractions": list(PAYLOAD_FRACTIONS), "track_duration": TRACK_DURATION,
+        "transient": TRANSIENT, "boxes": {r: {c: robot_box(r, c) for c in STUDY_CONTROLLERS} for r in robots}}))
+
+
+def run_robots(out, *, robots=ROBOT_NAMES, optimizers=ROBOT_OPTIMIZERS, controllers=STUDY_CONTROLLERS,
+               seeds: int = 10, n_agents: int | None = None, n_iter: int | None = None, budget: int | None = None,
+               jobs: int = 1, progress: bool = False, argv=None, backend: str = "loky",
+               scheduler: str | None = None) -> pd.DataFrame:
+    """Run (or finish) the robot study into ``out``: every missing (robot, controller, optimizer, seed).
+
+    Resumable and safe under concurrent writers (:mod:`tsompc.runner`); the costly units (most joints)
+    start first. ``out/robots_provenance.json`` records the setting, the seed rule, versions, platform
+    and one session per invocation.
+    """
+    from ..runner import check_engine, installed_distributions, run_units
+    from ..study import _distinct, _session
+
+    robots = _distinct("robots", robots, ROBOT_NAMES)
+    optimizers = _distinct("optimizers", optimizers, STUDY_OPTIMIZERS)
+    controllers = _distinct("controllers", controllers, STUDY_CONTROLLERS)
+    seeds = positive_int("seeds", seeds)
+    jobs = check_engine(backend, jobs, scheduler)
+    n_agents, n_iter, budget = _check_budget(n_agents, n_iter, budget)
+    store = robots_store(out)
+    setting = _setting(n_agents, n_iter, budget, ROBOT_NAMES)
+    previous = store.read_provenance()
+    if previous and {k: previous.get(k) for k in setting} != setting:
+        raise ValueError(f"{store.out} holds a robot study of another setting; use another --out")
+
+    def describe(previous, frames):
+        return {**setting, "tsompc_version": __version__, "root_seed": FAIR_PROTOCOL.root_seed,
+                "metrics": {k: FAIR_PROTOCOL.to_dict()[k] for k in ("settling_band", "rise_limits",
+                                                                     "settling_convention", "overshoot_unit",
+                                                                     "eta", "fod_links", "index_rule")},
+                "plant": "tsompc.robots.RobotPlant (Dormand-Prince, ZOH, rtol = atol = 1e-9)",
+                "mpc": "tsompc.robots.RobotMPC, exact ZOH, gravity feed-forward, Q = (1 x n, Qd x n), R = (R1..Rn)",
+                "ctc": "tsompc.robots.RobotCTC with gravity compensation", "torque_limits": "robot.u_max",
+                "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in "
+                             "STUDY_CONTROLLERS, replicate, 5, index in ROBOT_NAMES)).generate_state(1, uint32)[0]",
+                "versions": installed_distributions(), "files": [ROBOTS_FILE, PAYLOAD_FILE]}
+
+    order = sorted(robots, key=lambda r: -model(r).dof)
+    keys = [(r, c, o, s) for r in order for c in controllers for o in optimizers for s in range(seeds)]
+    fn = functools.partial(_unit, n_agents=n_agents, n_iter=n_iter, budget=budget)
+    frames = run_units(store, fn, keys, split=_split, describe=describe, session=_session(argv), jobs=jobs,
+                       backend=backend, scheduler=scheduler, progress=progress, desc="robot study")
+    return frames["runs"]
+
+
+# ------------------------------------------------------------------------------------------
+# fronts: FoD against peak torque and effort (NSGA-II, pymoo)
+def front_objectives(robot: str, kind: str, Y) -> pd.DataFrame:
+    """The front's objectives (:data:`FRONT_OBJECTIVES`) of searched points ``Y`` (m, d)."""
+    return evaluate(robot, kind, designs(robot, kind, Y))[list(FRONT_OBJECTIVES)]
+
+
+def run_robot_front(robot: str, kind: str, seed: int, *, pop_size: int = 40, n_gen: int = 25) -> pd.DataFrame:
+    """One NSGA-II run for ``kind`` on ``robot`` in its box; the non-dominated designs whose step settles."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import Problem
+    from pymoo.optimize import minimize
+
+    _choice("controller", kind, STUDY_CONTROLLERS)
+    pop_size = positive_int("pop_size", pop_size, minimum=4)
+    n_gen = positive_int("n_gen", n_gen)
+    lb, ub = _bounds(robot, kind)
+    counter = {"n": 0}
+
+    class Front(Problem):
+        def __init__(self):
+            super().__init__(n_var=lb.size, n_obj=len(FRONT_OBJECTIVES), n_ieq_constr=1, xl=lb, xu=ub)
+
+        def _evaluate(self, Y, out, *args, **kwargs):
+            F = front_objectives(robot, kind, Y).to_numpy(float, copy=True)
+            counter["n"] += len(Y)
+            bad = ~np.all(np.isfinite(F), axis=1)
+            F[bad] = 1e9                          # infeasible: the constraint rules them out
+            out["F"] = F
+            out["G"] = np.where(bad, 1.0, -1.0)[:, None]
+
+    res = minimize(Front(), NSGA2(pop_size=pop_size), ("n_gen", n_gen),
+                   seed=front_seed(FAIR_PROTOCOL.root_seed, robot, kind, seed), verbose=False)
+    rows = []
+    if res.X is not None:
+        Y, F = np.atleast_2d(res.X), np.atleast_2d(res.F)
+        ok = np.atleast_2d(res.G)[:, 0] < 0
+        Y, F = Y[ok], F[ok]
+        X = designs(robot, kind, Y) if len(Y) else np.empty((0, lb.size))
+        for k in range(len(Y)):
+            rows.append({"robot": robot, "dof": model(robot).dof, "controller": kind, "seed": int(seed), "point": k,
+                         **dict(zip(FRONT_OBJECTIVES, F[k].tolist())), **{c: np.nan for c in (*_PARAMS, *_Y)},
+                         **dict(zip(parameter_names(robot, kind), X[k].tolist())),
+                         **{f"y{i + 1}": float(v) for i, v in enumerate(Y[k])}, "pop_size": pop_size,
+                         "n_gen": n_gen, "n_evals": counter["n"], "tsompc_version": __version__})
+    return pd.DataFrame(rows, columns=list(FRONT_COLUMNS))
+
+
+def load_robot_fronts(path) -> pd.DataFrame:
+    """A ``robots_fronts.csv``; ValueError naming the file when it is bad."""
+    from ..runner import read_csv
+
+    return read_csv(path, FRONT_COLUMNS, complete=("robot", "controller", "seed", "point", "pop_size", "n_gen"),
+                    what="robot fronts")[list(FRONT_COLUMNS)]
+
+
+def fronts_store(out):
+    from ..runner import Store
+
+    return Store(out, tables={"fronts": FRONTS_FILE}, columns={"fronts": FRONT_COLUMNS},
+                 key=("robot", "controller", "seed"), read=lambda name, path: load_robot_fronts(path),
+                 order=lambda name, df: df.assign(_r=df["robot"].map(ROBOT_NAMES.index)).sort_values(
+                     ["_r", "controller", "seed", "point"]).drop(columns="_r"),
+                 provenance=FRONTS_PROVENANCE)
+
+
+def _front_unit(robot, kind, seed, **kw):
+    return run_robot_front(robot, kind, seed, **kw)
+
+
+def run_robot_fronts(out, *, robots=ROBOT_NAMES, controllers=STUDY_CONTROLLERS, seeds: int = 3,
+                     pop_size: int = 40, n_gen: int = 25, jobs: int = 1, progress: bool = False, argv=None,
+                     backend: str = "loky", scheduler: str | None = None) -> pd.DataFrame:
+    """Every missing front (robot, controller, seed) into ``out/robots_fronts.csv``; resumable."""
+    from ..runner import check_engine, installed_distributions, run_units
+    from ..study import _distinct, _session
+
+    robots = _distinct("robots", robots, ROBOT_NAMES)
+    controllers = _distinct("controllers", controllers, STUDY_CONTROLLERS)
+    seeds = positive_int("seeds", seeds)
+    pop_size = positive_int("pop_size", pop_size, minimum=4)
+    n_gen = positive_int("n_gen", n_gen)
+    jobs = check_engine(backend, jobs, scheduler)
+    store = fronts_store(out)
+    setting = {"pop_size": pop_size, "n_gen": n_gen, "duration": DURATION, "Ts": TS, "horizon": HORIZON}
+    previous = store.read_provenance()
+    if previous and {k: previous.get(k) for k in setting} != setting:
+        raise ValueError(f"{store.out} holds robot fronts of another setting; use another --out")
+
+    def describe(previous, frames):
+        return {**setting, "tsompc_version": __version__, "objectives": list(FRONT_OBJECTIVES),
+                "algorithm": "pymoo NSGA2(pop_size), termination ('n_gen', n_gen), constraint: the step settles",
+                "seed_rule": "SeedSequence(root_seed, spawn_key=(6, index in STUDY_CONTROLLERS, seed, index in "
+                             "ROBOT_NAMES)).generate_state(1, uint32)[0]", "root_seed": FAIR_PROTOCOL.root_seed,
+                "versions": installed_distributions(), "files": [FRONTS_FILE]}
+
+    order = sorted(robots, key=lambda r: -model(r).dof)
+    keys = [(r, c, s) for r in order for c in controllers for s in range(seeds)]
+    fn = functools.partial(_front_unit, pop_size=pop_size, n_gen=n_gen)
+    frames = run_units(store, fn, keys, split=lambda df: {"fronts": df}, describe=describe, session=_session(argv),
+                       jobs=jobs, backend=backend, scheduler=scheduler, progress=progress, desc="robot fronts")
+    return frames["fronts"]
