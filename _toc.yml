@@ -20,6 +20,7 @@ parts:
   - file: book/11_landscape
   - file: book/13_factorial
   - file: book/17_fair
+  - file: book/19_robots
   - file: book/14_robustness_maps
   - file: book/15_nmpc
 - caption: Appendix

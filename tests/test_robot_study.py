@@ -200,3 +200,31 @@ def test_the_command_runs_a_tiny_study_and_refuses_bad_options(tmp_path, capsys)
     assert main([*base, "--fronts", "--budget", "5"]) == 2
     assert "--budget, --n-agents and --n-iter do not apply to --fronts" in capsys.readouterr().err
     assert STUDY_OPTIMIZERS.index("tso") == 0
+
+
+def test_the_rate_aware_mpc_keeps_its_predicted_rates_within_the_limits():
+    from tsompc.robots import CvxpyRobotMPC
+
+    rob = S.model("ur5-3")
+    lim = S.RATE_MARGIN * rob.qd_max
+    mpc = S.rate_mpc("ur5-3", 1e-4)
+    assert np.array_equal(mpc.rate_limits, lim) and mpc.horizon == S.HORIZON
+    x = np.r_[rob.q0, 0.9 * rob.qd_max]                     # already moving fast, towards the target
+    r = np.tile(np.r_[rob.q0 + 1.0, np.zeros(3)], (S.HORIZON + 1, 1))
+    U = mpc.plan(x[None], r)[0]
+    Ad, Bd, w, _ = mpc.model(x[None])
+    free = CvxpyRobotMPC(rob, mpc.Q, mpc.R, horizon=S.HORIZON, Ts=S.TS).plan(x[None], r)[0]
+    for plan, bounded in ((U, True), (free, False)):
+        xi, peak = x.copy(), 0.0
+        for i in range(S.HORIZON):
+            xi = Ad[0] @ xi + Bd[0] @ plan[i] + w[0]
+            peak = max(peak, float(np.max(np.abs(xi[3:]) / lim)))
+        assert (peak <= 1 + 1e-6) if bounded else (peak > 1.2)
+    with pytest.raises(ValueError, match="robot must be one of ur5-3, ur5-6"):
+        S.rate_mpc("two-link", 1e-3)
+    with pytest.raises(ValueError, match=r"margin must lie in \(0, 1\]"):
+        S.rate_mpc("ur5-3", 1e-3, margin=1.5)
+    with pytest.raises(ValueError, match="rate_limits must be a number or one bound per joint > 0"):
+        CvxpyRobotMPC(rob, mpc.Q, mpc.R, rate_limits=[1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match=r"point must be an integer in \[0, 14\]"):
+        S.rate_point("ur5-3", 15)

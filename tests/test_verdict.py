@@ -59,12 +59,15 @@ def test_claims_table(facts):
     assert table["confidence"].str.contains(": ").all()
     text = " ".join(table["ours"])
     assert "28 of 30" in text and "1 of 6" in text
-    assert set(verdict.beyond()) == {"factorial", "chapter-fair", "chapter-nmpc"}
+    assert set(verdict.beyond()) == {"factorial", "chapter-fair", "chapter-robots", "chapter-nmpc"}
     # the front page's table reads in a minute: short cells, no e-notation
     assert not table[["paper", "ours"]].apply(lambda c: c.str.contains(r"\de[-+]\d")).any().any()
     assert (table["ours"].str.len() <= 90).all() and (table["confidence"].str.len() <= 70).all()
     assert facts["fair_mpc_negative"] == facts["fair_mpc_runs"] == 240
     assert "240 of its 240 runs" in verdict.beyond()["chapter-fair"]
+    robots = verdict.beyond()["chapter-robots"]
+    assert "3 of 3 optimizers in both planes" in robots and "the best-tuned CTC beats the best-tuned MPC" in robots
+    assert "only TSO tunes that CTC" in robots and "beats every tuned CTC run" in robots
 
 
 def test_sci():

@@ -120,6 +120,7 @@ examples:
   python -m tsompc fronts --out book/data --seeds 10 --jobs 2
   python -m tsompc robots --out book/data --seeds 10 --jobs 2
   python -m tsompc robots --out book/data --fronts --seeds 3 --jobs 2
+  python -m tsompc robots --out book/data --rate-sweep --jobs 2
   python -m tsompc validate --out book/data --jobs 2
 
 Run "python -m tsompc COMMAND --help" for a command's options."""
@@ -238,9 +239,10 @@ def _parser() -> argparse.ArgumentParser:
                                     "robots_payload.csv, robots_provenance.json. With --fronts: NSGA-II fronts of "
                                     "FoD, peak torque and energy (robots_fronts.csv). Resumable.",
                         epilog="examples:\n  python -m tsompc robots --out book/data --seeds 10 --jobs 2\n"
-                               "  python -m tsompc robots --out book/data --fronts --seeds 3 --jobs 2")
+                               "  python -m tsompc robots --out book/data --fronts --seeds 3 --jobs 2\n"
+                               "  python -m tsompc robots --out book/data --rate-sweep --jobs 2")
     ro.add_argument("--out", type=Path, required=True, help="output directory")
-    ro.add_argument("--robots", nargs="+", default=list(ROBOT_NAMES), choices=ROBOT_NAMES, metavar="NAME",
+    ro.add_argument("--robots", nargs="+", default=None, choices=ROBOT_NAMES, metavar="NAME",
                     help=f"distinct names among {' '.join(ROBOT_NAMES)} (default all)")
     ro.add_argument("--optimizers", nargs="+", default=["tso", "cmaes", "random"], choices=STUDY_OPTIMIZERS,
                     metavar="NAME", help="distinct names among the study's optimizers (default tso cmaes random)")
@@ -253,6 +255,9 @@ def _parser() -> argparse.ArgumentParser:
     ro.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
     ro.add_argument("--n-iter", type=int, default=None, help="iterations (default 50)")
     ro.add_argument("--fronts", action="store_true", help="run the NSGA-II fronts instead of the tuning study")
+    ro.add_argument("--rate-sweep", action="store_true",
+                    help="instead: the sweep of the CVXPY MPC with the velocity limits in its QP (robots_rate.csv; "
+                         "robots ur5-3 ur5-6 unless --robots names some of them)")
     ro.add_argument("--pop-size", type=int, default=40, help="with --fronts: population (default 40)")
     ro.add_argument("--n-gen", type=int, default=25, help="with --fronts: generations (default 25)")
     ro.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -344,11 +349,20 @@ def _fronts(args, argv) -> int:
 
 
 def _robots(args, argv) -> int:
-    from .robots.study import run_robot_fronts, run_robots
+    from .names import ROBOT_NAMES
+    from .robots.study import RATE_ROBOTS, run_rate_sweep, run_robot_fronts, run_robots
 
     t0 = time.perf_counter()
-    common = dict(robots=args.robots, controllers=args.controllers, jobs=args.jobs, backend=args.backend,
-                  scheduler=args.scheduler, argv=_command(argv), progress=not args.no_progress)
+    engine = dict(jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, argv=_command(argv),
+                  progress=not args.no_progress)
+    if args.fronts and args.rate_sweep:
+        raise ValueError("--fronts and --rate-sweep are two different runs; give one")
+    if args.rate_sweep:
+        frame = run_rate_sweep(args.out, robots=args.robots or list(RATE_ROBOTS), **engine)
+        print(f"rate-aware sweep: {len(frame)} designs in {args.out} ({time.perf_counter() - t0:.1f} s)",
+              file=sys.stderr)
+        return 0
+    common = dict(robots=args.robots or list(ROBOT_NAMES), controllers=args.controllers, **engine)
     if args.fronts:
         if args.budget is not None or args.n_agents is not None or args.n_iter is not None:
             raise ValueError("--budget, --n-agents and --n-iter do not apply to --fronts (use --pop-size, --n-gen)")

@@ -161,10 +161,41 @@ def _facts(data: str) -> dict:
     f["fair_mpc_negative"], f["fair_mpc_runs"] = int((fod_mpc < 0).sum()), int(fod_mpc.size)
     hv = fronts.hypervolumes(fronts.load_fronts(data / "fronts.csv")).groupby("controller")["hypervolume"].median()
     f["hv"] = {c: float(hv[c]) for c in ("ctc", "mpc")}
+    from .robots import study as robot_study
+
+    f["robots"] = robot_study.verdict_facts(robot_study.load_robots(data / robot_study.ROBOTS_FILE),
+                                            robot_study.load_rate(data / robot_study.RATE_FILE))
     nmpc = _read(data, "nmpc_step.csv")
     ipopt = nmpc[(nmpc["plant"] == "accurate") & (nmpc["task"] == "step") & (nmpc["controller"] == "NMPC (ipopt)")]
     f["nmpc_ratio"] = float(ipopt["ratio_to_condensed"].iloc[0])
     return f
+
+
+def _robots_sentence(rob: dict) -> str:
+    """The robot chapter's answer in one sentence, from :func:`tsompc.robots.study.verdict_facts`."""
+    two = [r for r in ("two-link", "two-link-vertical") if r in rob]
+    ur5 = [r for r in ("ur5-3", "ur5-6") if r in rob]
+    arm_counts = [f"{rob[r]['counts']['mpc_better']} of {rob[r]['counts']['n']}" for r in two]
+    arm = (f"{arm_counts[0]} optimizers in both planes" if len(set(arm_counts)) == 1
+           else " and ".join(arm_counts) + " optimizers")
+    always = sorted(set.intersection(*(set(rob[r]["ctc_always_feasible"]) for r in ur5))) if ur5 else []
+    names = {"tso": "TSO", "cmaes": "CMA-ES", "random": "random search"}
+    pairs = "; ".join(f"{r.upper()}: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
+                      f"against {_g3(rob[r]['mpc']['median_fod'])} ({names.get(rob[r]['mpc']['optimizer'])}-MPC)"
+                      for r in ur5)
+    ctc_wins = all(rob[r]["ctc"]["median_fod"] < rob[r]["mpc"]["median_fod"] for r in ur5)
+    rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in ur5 if "rate_best" in rob[r])
+    return (f"Does it carry over to real manipulators (pinocchio models at their own torque and velocity limits, "
+            f"accurate plant)? On the paper's arm, horizontal and vertical, the MPC tunes better with {arm}; "
+            f"on the UR5 (3 and 6 joints), whose velocity limits bind and Eq 6 does not know, "
+            + ("the best-tuned CTC beats the best-tuned MPC" if ctc_wins else "the verdict is mixed")
+            + f" (median FoD {pairs})"
+            + (f", though only {' and '.join(names.get(o, o) for o in always)} tunes that CTC to a feasible design "
+               f"in every run" if always else ", though no optimizer tunes that CTC to a feasible design in every run")
+            + "; with the velocity limits in its QP, a 15-point sweep of the MPC "
+            + ("beats every tuned CTC run" if all(rob[r].get("rate_best", np.inf) < rob[r]["ctc_best_run"] for r in ur5)
+               else "does not beat every tuned CTC run")
+            + f" (best FoD {rate}).")
 
 
 def small_r() -> dict:
@@ -290,6 +321,7 @@ def beyond(data=DATA) -> dict:
             f"{e['itae']:.1f} times the CTC's median energy, and on the four-objective fronts (FoD, peak torque, "
             f"energy, robustness) the CTC covers more (hypervolume {f['hv']['ctc']:.2f} against "
             f"{f['hv']['mpc']:.2f}): neither dominates."),
+        "chapter-robots": _robots_sentence(f["robots"]),
         "chapter-nmpc": (
             f"What would the nonlinear MPC that §1 calls too costly cost? IPOPT takes {f['nmpc_ratio']:.0f} times "
             f"the compiled LPV-MPC's time per step (accurate plant, unit step, one benchmark run)."),

@@ -731,20 +731,37 @@ def robot_model_matrices(robot: Robot, x, Ts: float = 0.01, gravity: str = "feed
 
 
 # --------------------------------------------------------------------------------------
+#: Weight of the l1 penalty on the slacks of the rate limits of :class:`CvxpyRobotMPC` (per rad/s).
+RATE_PENALTY = 1e4
+
+
 class CvxpyRobotMPC:
     """The problem of :class:`RobotMPC` as one parameterised (DPP) CVXPY problem, solved by Clarabel:
     the reference definition.  Same arguments (no ``max_iter``/``warm_start``/``on_failure``) plus
     ``solver_options`` (overriding :data:`tsompc.mpc.CLARABEL_OPTIONS`).  The model comes from
     pinocchio (:func:`tsompc.robots.mass_matrix`, ...) and :func:`tsompc.lpv.discretize`.
+
+    ``rate_limits`` (a number or one per joint, rad/s; default None: none, as Eq 6) adds the state
+    constraints ``|qd_i| <= rate_limits`` on the predicted rates, ``i = 1..Hp``, each softened by a
+    slack at the exact penalty :data:`RATE_PENALTY`: the MPC that knows the robot's velocity limits,
+    which the compiled engine (box constraints on the torques only) does not offer.
     """
 
     def __init__(self, robot: Robot, Q, R, horizon: int = 10, Ts: float = 0.01, u_max=None,
-                 gravity: str = "feedforward", solver_options: dict | None = None):
+                 gravity: str = "feedforward", solver_options: dict | None = None, rate_limits=None):
         (self.Q, self.R, self.horizon, self.Ts, self.u_max, self.gravity,
          self.n_agents) = robot_mpc_design(robot, Q, R, horizon, Ts, u_max, gravity)
         self.robot = robot
         self.n_joints = robot.dof
         self.preview = self.horizon
+        self.rate_limits = None
+        if rate_limits is not None:
+            lim = finite_array("rate_limits", rate_limits)
+            lim = np.full(robot.dof, float(lim)) if lim.ndim == 0 else lim
+            if lim.shape != (robot.dof,) or np.any(lim <= 0):
+                raise ValueError(f"rate_limits must be a number or one bound per joint > 0 (rad/s), shape "
+                                 f"({robot.dof},); got {lim.tolist()}")
+            self.rate_limits = lim
         self.solver_options = {**CLARABEL_OPTIONS, **(solver_options or {})}
         self.n_solves = 0
         self.problem = self._build()
@@ -770,6 +787,13 @@ class CvxpyRobotMPC:
                        X[:, 1:] == prm["Ad"] @ X[:, :-1] + prm["Bd"] @ U + prm["w"] @ ones,
                        E == X[:, 1:] - prm["r"], V == U - prm["uc"] @ ones,
                        -umax <= U, U <= umax]
+        if self.rate_limits is not None:
+            # |qd_i| <= limit over the horizon, softened by slacks at an exact (l1) penalty so that a
+            # state already beyond a limit (the model is frozen over the horizon) leaves the QP feasible
+            S = cp.Variable((n, Hp), nonneg=True, name="S")
+            lim = self.rate_limits.reshape(n, 1) @ ones
+            constraints += [X[n:, 1:] <= lim + S, -lim - S <= X[n:, 1:]]
+            cost = cost + RATE_PENALTY * cp.sum(S)
         self._params, self._U = prm, U
         return cp.Problem(cp.Minimize(cost), constraints)
 

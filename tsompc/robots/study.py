@@ -4,6 +4,7 @@
     runs = run_robots(out, seeds=10, jobs=2)                   # writes out/robots.csv, robots_payload.csv
     front = run_robot_front("ur5-6", "ctc", 0)                 # NSGA-II: FoD against peak torque and effort
     fronts = run_robot_fronts(out, seeds=3, jobs=2)            # writes out/robots_fronts.csv
+    sweep = run_rate_sweep(out, jobs=2)                        # the MPC with rate limits: robots_rate.csv
 
 The protocol of :mod:`tsompc.fair` carried to an n-joint robot (:data:`ROBOT_NAMES`):
 
@@ -41,6 +42,13 @@ trajectory of Eq 12 scaled to the robot (:func:`~tsompc.robots.robot_fourier`; R
 after :data:`TRANSIENT` s) and, as the robot's robustness test, a payload at the tool from 0 to the
 rated one (:data:`PAYLOAD_FRACTIONS`) with the controller's model kept nominal (``robots_payload.csv``).
 
+Eq 6 bounds the torques only. :func:`run_rate_sweep` asks what the MPC gains by knowing the velocity
+limits: the CVXPY MPC with the limits as (softened) state constraints in its QP
+(:func:`rate_mpc`), swept over its one rate weight ``Qd`` (:data:`RATE_QD`, 15 designs, ``R = 1e-8``
+on every joint) on the robots that have velocity limits, measured as the tuned designs are
+(``robots_rate.csv``). At about 4 s per step in CVXPY it is a sweep of 15 designs, not a tuning of
+1500: a budget 100 times smaller than the one each tuned controller had.
+
 Run ``r`` of an optimizer, a controller and a robot has the seed
 ``SeedSequence(root_seed, spawn_key=(i, j, r, 5, k))`` (``i, j`` the indices in
 :data:`~tsompc.names.STUDY_OPTIMIZERS` and :data:`~tsompc.names.STUDY_CONTROLLERS`, ``k`` in
@@ -66,7 +74,10 @@ __all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "PAYL
            "ROBOT_COLUMNS", "PAYLOAD_COLUMNS", "FRONT_COLUMNS", "FRONT_OBJECTIVES", "robot_seed", "front_seed",
            "robot_box", "parameter_names", "stop_bounds", "within_limits", "penalised", "PENALTY", "QD_STOP", "QD_STOP_UNLIMITED", "designs", "controller", "step_response", "evaluate", "objective",
            "track", "payload_scan", "run_one", "run_robots", "load_robots", "load_payload", "box_position",
-           "bounds_hit", "run_robot_front", "run_robot_fronts", "load_robot_fronts", "model"]
+           "bounds_hit", "run_robot_front", "run_robot_fronts", "load_robot_fronts", "model", "summary",
+           "chosen_bounds", "controller_effect", "payload_summary", "front_objectives", "RATE_ROBOTS", "RATE_QD",
+           "RATE_R", "RATE_MARGIN", "RATE_FILE", "RATE_COLUMNS", "rate_mpc", "rate_point", "load_rate",
+           "run_rate_sweep", "verdict_facts"]
 
 #: Default optimizers of the robot study: TSO and two baselines of :data:`~tsompc.names.STUDY_OPTIMIZERS`.
 ROBOT_OPTIMIZERS = ("tso", "cmaes", "random")
@@ -533,7 +544,10 @@ def front_objectives(robot: str, kind: str, Y) -> pd.DataFrame:
 
 
 def run_robot_front(robot: str, kind: str, seed: int, *, pop_size: int = 40, n_gen: int = 25) -> pd.DataFrame:
-    """One NSGA-II run for ``kind`` on ``robot`` in its box; the non-dominated designs whose step settles."""
+    """One NSGA-II run for ``kind`` on ``robot`` in its box; the non-dominated designs whose step settles
+    within the limits (the constraint, its violation graded as :func:`penalised` grades the objective).
+    A run that finds no feasible design returns one row with ``point = -1`` and infinite objectives, so
+    that the study's store knows the run was made."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
@@ -549,12 +563,16 @@ def run_robot_front(robot: str, kind: str, seed: int, *, pop_size: int = 40, n_g
             super().__init__(n_var=lb.size, n_obj=len(FRONT_OBJECTIVES), n_ieq_constr=1, xl=lb, xu=ub)
 
         def _evaluate(self, Y, out, *args, **kwargs):
-            F = front_objectives(robot, kind, Y).to_numpy(float, copy=True)
+            resp = step_response(robot, kind, designs(robot, kind, Y))
+            F = _measures(resp, robot)[list(FRONT_OBJECTIVES)].to_numpy(float, copy=True)
             counter["n"] += len(Y)
             bad = ~np.all(np.isfinite(F), axis=1)
             F[bad] = 1e9                          # infeasible: the constraint rules them out
             out["F"] = F
-            out["G"] = np.where(bad, 1.0, -1.0)[:, None]
+            # the constraint's violation is the objective's grade (penalised): pymoo ranks infeasible
+            # designs by it, so that the search can reach the feasible corner of the CTC's box
+            grade = penalised(resp, robot) - PENALTY
+            out["G"] = np.where(bad, np.maximum(np.nan_to_num(grade, posinf=1e6), 0.0) + 1e-6, -1.0)[:, None]
 
     res = minimize(Front(), NSGA2(pop_size=pop_size), ("n_gen", n_gen),
                    seed=front_seed(FAIR_PROTOCOL.root_seed, robot, kind, seed), verbose=False)
@@ -570,6 +588,10 @@ def run_robot_front(robot: str, kind: str, seed: int, *, pop_size: int = 40, n_g
                          **dict(zip(parameter_names(robot, kind), X[k].tolist())),
                          **{f"y{i + 1}": float(v) for i, v in enumerate(Y[k])}, "pop_size": pop_size,
                          "n_gen": n_gen, "n_evals": counter["n"], "tsompc_version": __version__})
+    if not rows:
+        rows.append({"robot": robot, "dof": model(robot).dof, "controller": kind, "seed": int(seed), "point": -1,
+                     **{k: np.inf for k in FRONT_OBJECTIVES}, **{c: np.nan for c in (*_PARAMS, *_Y)},
+                     "pop_size": pop_size, "n_gen": n_gen, "n_evals": counter["n"], "tsompc_version": __version__})
     return pd.DataFrame(rows, columns=list(FRONT_COLUMNS))
 
 
@@ -627,3 +649,191 @@ def run_robot_fronts(out, *, robots=ROBOT_NAMES, controllers=STUDY_CONTROLLERS, 
     frames = run_units(store, fn, keys, split=lambda df: {"fronts": df}, describe=describe, session=_session(argv),
                        jobs=jobs, backend=backend, scheduler=scheduler, progress=progress, desc="robot fronts")
     return frames["fronts"]
+
+
+# ------------------------------------------------------------------------------------------
+# reading the study: per-cell summaries, the controller's effect per robot, the payload scan
+def _fod_or_inf(runs: pd.DataFrame) -> pd.Series:
+    """Eq 9's FoD of each run's tuned design, inf for a run that found no feasible design."""
+    return runs["fod"].where(runs["success"], np.inf).fillna(np.inf)
+
+
+def summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (robot, controller, optimizer): runs, feasible runs, the median and best FoD (inf counts as
+    the worst), and the medians over the feasible runs of the effort (``u_ratio``, ``u_l2``), the peak
+    rate / limit, the slowest joint's settling time, the Fourier RMS error, and how many runs end at a
+    bound of their box that is a choice (not weight 0)."""
+    from ..stats import inf_quantile
+
+    rows = []
+    for (r, c, o), g in _order(runs).groupby(["robot", "controller", "optimizer"], sort=False):
+        fod = _fod_or_inf(g).to_numpy(float)
+        ok = g[g["success"]]
+        rows.append({"robot": r, "controller": c, "optimizer": o, "runs": len(g), "feasible": len(ok),
+                     "median fod": inf_quantile(fod, 0.5), "best fod": float(fod.min()),
+                     **{f"median {k}": float(ok[k].median()) if len(ok) else np.nan
+                        for k in ("u_ratio", "u_l2", "qd_ratio", "ts_max", "track_rms")},
+                     "at a chosen bound": int(sum(bool(chosen_bounds(r, c, s)) for s in ok["bound_params"]))})
+    return pd.DataFrame(rows)
+
+
+def chosen_bounds(robot: str, kind: str, bound_params: str) -> list[str]:
+    """The bounds in a row's ``bound_params`` (``"name:side ..."``) that are a choice of the box, not
+    weight 0 (:data:`PHYSICAL_BOUNDS`)."""
+    out = []
+    for item in str(bound_params or "").split():
+        name, side = item.split(":")
+        if not (side == "lower" and name in PHYSICAL_BOUNDS[kind]):
+            out.append(item)
+    return out
+
+
+def controller_effect(runs: pd.DataFrame, robot: str) -> tuple[pd.DataFrame, dict]:
+    """:func:`tsompc.study.controller_effect` on one robot's runs: per optimizer the medians and success
+    rates, A12 = P(an MPC run's FoD beats a CTC run's; a run without a feasible design counts as inf),
+    Mann-Whitney with Holm over the optimizers, and the counts (mpc_better, mpc_worse, undecided)."""
+    from ..study import controller_effect as effect
+
+    g = runs[runs["robot"] == _choice("robot", robot, ROBOT_NAMES)]
+    if g.empty:
+        raise ValueError(f"runs hold no run of {robot}")
+    return effect(g.assign(fod=_fod_or_inf(g)))
+
+
+def payload_summary(payload: pd.DataFrame) -> pd.DataFrame:
+    """Per (robot, controller, payload fraction), over the tuned designs of every optimizer: designs,
+    how many settle (2 % band within the step), the median FoD (inf the worst) and the median largest
+    final angle error (rad)."""
+    from ..stats import inf_quantile
+
+    rows = []
+    for (r, c, f), g in _order(payload, ("fraction",)).groupby(["robot", "controller", "fraction"], sort=False):
+        rows.append({"robot": r, "controller": c, "fraction": float(f), "payload": float(g["payload"].iloc[0]),
+                     "designs": len(g), "settled": int(g["settled"].sum()),
+                     "median fod": inf_quantile(g["fod"].fillna(np.inf).to_numpy(float), 0.5),
+                     "median final error": float(g["final_error"].median())})
+    return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------------------------------
+# the MPC that knows the velocity limits (CVXPY reference, a one-parameter sweep)
+#: Robots of the rate-aware sweep: those with velocity limits.
+RATE_ROBOTS = ("ur5-3", "ur5-6")
+#: The rate weights of the sweep (``Q = (1 x n, Qd x n)``) and the input weight of every joint: small, but
+#: not the box's weight-0 end (at R = 1e-14 and 1e-10 Clarabel returns "optimal_inaccurate" at some Qd on
+#: the UR5, the QP in the torques then being nearly singular; at 1e-8 every point solves).
+RATE_QD = tuple(float(10.0 ** e) for e in np.arange(-7.0, 0.01, 0.5))
+RATE_R = 1e-8
+#: The rate limits in the MPC's QP, as a fraction of the robot's velocity limits (a margin for the
+#: prediction's error: the model is frozen over the horizon).
+RATE_MARGIN = 0.97
+RATE_FILE, RATE_PROVENANCE = "robots_rate.csv", "robots_rate_provenance.json"
+#: Columns of ``robots_rate.csv``: one rate-aware MPC design per row.
+RATE_COLUMNS = ("robot", "dof", "point", "Qd", "R", "margin", *_MEASURES, "within_limits", "failed", "n_solves",
+                "tsompc_version")
+
+
+def rate_mpc(robot: str, Qd: float, R: float = RATE_R, margin: float = RATE_MARGIN):
+    """The CVXPY MPC of the study's structure (``Q = (1 x n, Qd x n)``, ``R`` on every joint, Hp = 10,
+    gravity feed-forward, the robot's torque limits) with the rate limits ``margin x qd_max`` in its
+    QP (:class:`~tsompc.robots.CvxpyRobotMPC` ``rate_limits``)."""
+    from .mpc import CvxpyRobotMPC
+
+    rb = model(_choice("robot", robot, RATE_ROBOTS))
+    n = rb.dof
+    margin = float(margin)
+    if not 0.0 < margin <= 1.0:
+        raise ValueError(f"margin must lie in (0, 1]; got {margin}")
+    return CvxpyRobotMPC(rb, np.r_[np.ones(n), np.full(n, float(Qd))], np.full(n, float(R)), horizon=HORIZON,
+                         Ts=TS, rate_limits=margin * rb.qd_max)
+
+
+def rate_point(robot: str, point: int) -> dict:
+    """Point ``point`` of :data:`RATE_QD` on ``robot``: the step of :func:`rate_mpc` measured as the
+    study measures (:func:`evaluate`'s columns), whether it kept the limits, and the QPs solved; a QP
+    that Clarabel does not solve to optimality stops the run, and the row says ``failed``."""
+    from ..closed_loop import simulate
+    from .plant import RobotPlant
+    from .tasks import robot_step
+
+    point = positive_int("point", point, minimum=0)
+    if point >= len(RATE_QD):
+        raise ValueError(f"point must be an integer in [0, {len(RATE_QD) - 1}]; got {point}")
+    from ..mpc import MPCSolverError
+
+    rb = model(_choice("robot", robot, RATE_ROBOTS))
+    mpc = rate_mpc(robot, RATE_QD[point])
+    q_bound, qd_bound = stop_bounds(robot)
+    row = {"robot": robot, "dof": rb.dof, "point": point, "Qd": RATE_QD[point], "R": RATE_R, "margin": RATE_MARGIN}
+    try:
+        resp = simulate(mpc, RobotPlant(rb, Ts=TS), robot_step(rb), DURATION, x0=rb.x0, q_bound=q_bound,
+                        qd_bound=qd_bound)
+    except MPCSolverError:                      # a failed solve is reported as one, not as a result
+        return {**row, **{k: np.inf for k in _MEASURES}, "qd_ratio": np.nan, "within_limits": False, "failed": True,
+                "n_solves": int(mpc.n_solves), "tsompc_version": __version__}
+    return {**row, **_measures(resp, robot).iloc[0].to_dict(), "within_limits": bool(within_limits(resp, robot)[0]),
+            "failed": False, "n_solves": int(mpc.n_solves), "tsompc_version": __version__}
+
+
+def load_rate(path) -> pd.DataFrame:
+    """A ``robots_rate.csv``; ValueError naming the file when it is bad."""
+    from ..runner import read_csv
+
+    df = read_csv(path, RATE_COLUMNS, complete=("robot", "point", "Qd", "tsompc_version"), what="rate-aware sweep")
+    for c in ("within_limits", "failed"):
+        df[c] = df[c].astype(bool)
+    return df[list(RATE_COLUMNS)]
+
+
+def run_rate_sweep(out, *, robots=RATE_ROBOTS, jobs: int = 1, progress: bool = False, argv=None,
+                   backend: str = "loky", scheduler: str | None = None) -> pd.DataFrame:
+    """Every missing point of the rate-aware sweep into ``out/robots_rate.csv``; resumable."""
+    from ..runner import Store, check_engine, installed_distributions, run_units
+    from ..study import _distinct, _session
+
+    robots = _distinct("robots", robots, RATE_ROBOTS)
+    jobs = check_engine(backend, jobs, scheduler)
+    store = Store(out, tables={"rate": RATE_FILE}, columns={"rate": RATE_COLUMNS}, key=("robot", "point"),
+                  read=lambda name, path: load_rate(path),
+                  order=lambda name, df: df.sort_values(["dof", "point"]), provenance=RATE_PROVENANCE)
+
+    def describe(previous, frames):
+        return {"tsompc_version": __version__, "Qd": list(RATE_QD), "R": RATE_R, "margin": RATE_MARGIN,
+                "duration": DURATION, "Ts": TS, "horizon": HORIZON,
+                "mpc": "tsompc.robots.CvxpyRobotMPC(rate_limits = margin x qd_max), Clarabel",
+                "versions": installed_distributions(), "files": [RATE_FILE]}
+
+    keys = [(r, k) for r in robots for k in range(len(RATE_QD))]
+    frames = run_units(store, rate_point, keys, split=lambda row: {"rate": pd.DataFrame([row], columns=list(RATE_COLUMNS))},
+                       describe=describe, session=_session(argv), jobs=jobs, backend=backend, scheduler=scheduler,
+                       progress=progress, desc="rate-aware sweep")
+    return frames["rate"]
+
+
+def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
+    """The numbers of the robot verdict, per robot: the counts of :func:`controller_effect`, the best cell
+    (lowest median FoD) of each family with its median FoD and median energy, and, with ``rate``, the best
+    FoD of the rate-aware sweep that keeps the limits against the best FoD of any tuned CTC run."""
+    summ = summary(runs).set_index(["robot", "controller", "optimizer"])
+    out = {}
+    for r in _ordered_robots(runs):
+        entry = {"counts": dict(controller_effect(runs, r)[1])}
+        for c in STUDY_CONTROLLERS:
+            g = summ.loc[(r, c)]
+            o = g["median fod"].idxmin()
+            entry[c] = {"optimizer": o, "median_fod": float(g.loc[o, "median fod"]),
+                        "median_u_l2": float(g.loc[o, "median u_l2"]), "median_track_rms": float(g.loc[o, "median track_rms"])}
+        ctc_runs = runs[(runs["robot"] == r) & (runs["controller"] == "ctc")]
+        entry["ctc_always_feasible"] = [o for o in STUDY_OPTIMIZERS if o in set(ctc_runs["optimizer"])
+                                        and ctc_runs.loc[ctc_runs["optimizer"] == o, "success"].all()]
+        feasible = ctc_runs[ctc_runs["success"]]
+        entry["ctc_best_run"] = float(feasible["fod"].min()) if len(feasible) else np.inf
+        if rate is not None and r in set(rate["robot"]):
+            g = rate[(rate["robot"] == r) & rate["within_limits"] & ~rate["failed"]]
+            entry["rate_best"] = float(g["fod"].min()) if len(g) else np.inf
+        out[r] = entry
+    return out
+
+
+def _ordered_robots(runs) -> list:
+    return [r for r in ROBOT_NAMES if r in set(runs["robot"])]

@@ -1,0 +1,131 @@
+"""The committed robot study (book/data/robots*.csv): complete, within the robots' limits, its rows
+recomputed from their seeds and its stored designs replayed; the fronts non-dominated and replayed."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from tsompc.names import ROBOT_NAMES, STUDY_CONTROLLERS  # noqa: E402
+from tsompc.reproducibility import assert_close, check_rerun, recorded_platform  # noqa: E402
+from tsompc.robots import study as S  # noqa: E402
+
+BOOK_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
+OPTIMIZERS = ("tso", "cmaes", "random")
+SEEDS = 10
+
+
+def _runs():
+    return S.load_robots(BOOK_DATA / S.ROBOTS_FILE), json.loads((BOOK_DATA / "robots_provenance.json").read_text())
+
+
+def _params(robot, kind, row):
+    return np.array([row[p] for p in S.parameter_names(robot, kind)], float)
+
+
+def test_the_robot_study_is_complete_and_records_its_setting():
+    runs, record = _runs()
+    assert len(runs) == len(ROBOT_NAMES) * 2 * len(OPTIMIZERS) * SEEDS
+    assert runs.groupby(["robot", "controller", "optimizer"]).size().eq(SEEDS).all()
+    assert set(runs["optimizer"]) == set(OPTIMIZERS) and set(runs["budget"]) == {1500}
+    assert recorded_platform(record) and record["budget"] == 1500 and record["n_agents"] == 30
+    assert record["duration"] == S.DURATION and record["Ts"] == S.TS and record["horizon"] == S.HORIZON
+    assert record["boxes"] == json.loads(json.dumps({r: {c: S.robot_box(r, c) for c in STUDY_CONTROLLERS}
+                                                     for r in ROBOT_NAMES}))
+    assert all(s["status"] == "completed" for s in record["sessions"][-1:])
+    assert (runs["dof"] == runs["robot"].map(lambda r: S.model(r).dof)).all()
+    # a run succeeds exactly when its best design settles within the limits, and then it has a design
+    ok = runs["success"]
+    assert (ok == (runs["value"] < S.PENALTY)).all() and (runs.loc[ok, "fod"] == runs.loc[ok, "value"]).all()
+    assert runs.loc[~ok, "fod"].isna().all()
+
+
+def test_every_tuned_design_respects_its_robots_limits():
+    runs, _ = _runs()
+    ok = runs[runs["success"]]
+    assert (ok["u_ratio"] <= 1.0 + 1e-12).all()
+    limited = ok[ok["robot"].str.startswith("ur5")]
+    assert (limited["qd_ratio"] <= 1.0).all() and limited["qd_ratio"].notna().all()
+    assert ok.loc[~ok["robot"].str.startswith("ur5"), "qd_ratio"].isna().all()
+
+
+def test_the_payload_scan_holds_every_feasible_design_at_every_fraction():
+    runs, _ = _runs()
+    payload = S.load_payload(BOOK_DATA / S.PAYLOAD_FILE)
+    ok = runs[runs["success"]]
+    assert len(payload) == len(ok) * len(S.PAYLOAD_FRACTIONS)
+    nominal = payload[payload["fraction"] == 0.0].merge(ok, on=["robot", "controller", "optimizer", "replicate"])
+    assert np.array_equal(nominal["fod_x"].to_numpy(), nominal["fod_y"].to_numpy())
+    top = payload[payload["fraction"] == 1.0]
+    assert np.allclose(top["payload"], top["robot"].map(lambda r: S.model(r).rated_payload))
+    assert (payload["settled"] == np.isfinite(payload["fod"])).all()
+
+
+ROBOT_SAMPLE = [("ur5-3", "tso", "mpc", 0), ("two-link-vertical", "cmaes", "ctc", 2), ("ur5-6", "tso", "ctc", 1)]
+
+
+@pytest.mark.recompute
+@pytest.mark.parametrize("robot, optimizer, kind, replicate", ROBOT_SAMPLE)
+def test_book_robot_rows_are_reproduced_from_their_seeds(robot, optimizer, kind, replicate):
+    """By the contract: the tuned value identical on the recorded platform (then the whole row), within
+    its cell elsewhere; the stored design's measures and payload scan replayed within tolerance."""
+    runs, record = _runs()
+    key = ["robot", "optimizer", "controller", "replicate"]
+    stored = runs.set_index(key).loc[(robot, optimizer, kind, replicate)]
+    row, scan = S.run_one(robot, optimizer, kind, replicate)
+    assert row["seed"] == stored["seed"] and row["budget"] == stored["budget"]
+    cell = runs[(runs["robot"] == robot) & (runs["optimizer"] == optimizer) & (runs["controller"] == kind)]
+    rule = check_rerun(row["value"], stored["value"], cell["value"], recorded_platform(record),
+                       what=f"{robot}-{optimizer}-{kind}-{replicate}")
+    if rule == "exact":
+        for col in ("fod", "u_ratio", "u_l2", "qd_ratio", "track_rms", "nfev", "value_full", "y1", "y2"):
+            assert row[col] == stored[col] or (np.isnan(row[col]) and np.isnan(stored[col])), col
+    replay = S.evaluate(robot, kind, _params(robot, kind, stored)[None]).iloc[0]
+    for col in ("fod", "itae", "u_ratio", "u_l2", "qd_ratio", "ts_max"):
+        assert_close(replay[col], stored[col], what=col)
+    payload = S.load_payload(BOOK_DATA / S.PAYLOAD_FILE).set_index(key).loc[(robot, optimizer, kind, replicate)]
+    again = S.payload_scan(robot, kind, _params(robot, kind, stored))
+    for col in ("fod", "final_error"):
+        assert_close(again[col].to_numpy(), payload[col].to_numpy(), what=f"payload {col}")
+
+
+def test_stored_designs_of_every_robot_replay():
+    """One feasible design per robot and controller (the best) replays its step and Fourier measures."""
+    runs, _ = _runs()
+    best = runs[runs["success"]].sort_values("fod").groupby(["robot", "controller"]).head(1)
+    assert len(best) == len(ROBOT_NAMES) * 2
+    for _, row in best.iterrows():
+        x = _params(row["robot"], row["controller"], row)
+        ev = S.evaluate(row["robot"], row["controller"], x[None]).iloc[0]
+        assert_close(ev["fod"], row["fod"], what=f"{row['robot']} {row['controller']} fod")
+        assert_close(ev["u_l2"], row["u_l2"], what=f"{row['robot']} {row['controller']} u_l2")
+        tr = S.track(row["robot"], row["controller"], x)
+        assert_close(tr["track_rms"], row["track_rms"], what=f"{row['robot']} {row['controller']} track_rms")
+
+
+def test_the_robot_fronts_are_complete_non_dominated_and_replay():
+    fronts = S.load_robot_fronts(BOOK_DATA / S.FRONTS_FILE)
+    record = json.loads((BOOK_DATA / "robots_fronts_provenance.json").read_text())
+    assert recorded_platform(record)
+    assert fronts.groupby(["robot", "controller"])["seed"].nunique().to_dict() == {
+        (r, c): 3 for r in ROBOT_NAMES for c in STUDY_CONTROLLERS}
+    empty = fronts[fronts["point"] == -1]
+    assert np.isinf(empty[list(S.FRONT_OBJECTIVES)].to_numpy(float)).all()
+    assert not empty.duplicated(["robot", "controller", "seed"]).any()
+    fronts = fronts[fronts["point"] >= 0]
+    assert set(fronts.groupby(["robot", "controller"]).groups) >= {(r, "mpc") for r in ROBOT_NAMES}
+    for (r, c, s), g in fronts.groupby(["robot", "controller", "seed"]):
+        F = g[list(S.FRONT_OBJECTIVES)].to_numpy(float)
+        assert np.all(np.isfinite(F)) and np.all(F[:, 1] <= 1.0 + 1e-12)
+        for i in range(len(F)):
+            assert not np.any(np.all(F <= F[i], axis=1) & np.any(F < F[i], axis=1)), (r, c, s, i)
+    sample = fronts.groupby(["robot", "controller"]).head(1)
+    for _, row in sample.iterrows():
+        d = len(S.parameter_names(row["robot"], row["controller"]))
+        y = row[[f"y{i}" for i in range(1, d + 1)]].to_numpy(float)[None]
+        again = S.front_objectives(row["robot"], row["controller"], y).iloc[0]
+        for col in S.FRONT_OBJECTIVES:
+            assert_close(again[col], row[col], what=f"front {row['robot']} {row['controller']} {col}")
