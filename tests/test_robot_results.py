@@ -64,7 +64,9 @@ def test_the_payload_scan_holds_every_feasible_design_at_every_fraction():
     assert (payload["settled"] == np.isfinite(payload["fod"])).all()
 
 
-ROBOT_SAMPLE = [("ur5-3", "tso", "mpc", 0), ("two-link-vertical", "cmaes", "ctc", 2), ("ur5-6", "tso", "ctc", 1)]
+# one MPC and one CTC run on the robots whose velocity limits bind (chapter 19 recomputes a third, TSO-CTC on the
+# three-joint UR5); the tuning is recomputed, its design's measures replayed once (not measured twice)
+ROBOT_SAMPLE = [("ur5-3", "tso", "mpc", 0), ("ur5-6", "tso", "ctc", 1)]
 
 
 @pytest.mark.recompute
@@ -75,17 +77,19 @@ def test_book_robot_rows_are_reproduced_from_their_seeds(robot, optimizer, kind,
     runs, record = _runs()
     key = ["robot", "optimizer", "controller", "replicate"]
     stored = runs.set_index(key).loc[(robot, optimizer, kind, replicate)]
-    row, scan = S.run_one(robot, optimizer, kind, replicate)
+    row, _ = S.run_one(robot, optimizer, kind, replicate, measure_design=False)
     assert row["seed"] == stored["seed"] and row["budget"] == stored["budget"]
     cell = runs[(runs["robot"] == robot) & (runs["optimizer"] == optimizer) & (runs["controller"] == kind)]
     rule = check_rerun(row["value"], stored["value"], cell["value"], recorded_platform(record),
                        what=f"{robot}-{optimizer}-{kind}-{replicate}")
+    names = S.parameter_names(robot, kind)
     if rule == "exact":
-        for col in ("fod", "u_ratio", "u_l2", "qd_ratio", "track_rms", "nfev", "value_full", "y1", "y2"):
+        for col in ("nfev", "value_full", *names, *(f"y{i}" for i in range(1, len(names) + 1))):
             assert row[col] == stored[col] or (np.isnan(row[col]) and np.isnan(stored[col])), col
     replay = S.evaluate(robot, kind, _params(robot, kind, stored)[None]).iloc[0]
     for col in ("fod", "itae", "u_ratio", "u_l2", "qd_ratio", "ts_max"):
         assert_close(replay[col], stored[col], what=col)
+    assert replay["fod"] == stored["value"] or rule != "exact"
     payload = S.load_payload(BOOK_DATA / S.PAYLOAD_FILE).set_index(key).loc[(robot, optimizer, kind, replicate)]
     again = S.payload_scan(robot, kind, _params(robot, kind, stored))
     for col in ("fod", "final_error"):

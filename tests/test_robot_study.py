@@ -228,3 +228,13 @@ def test_the_rate_aware_mpc_keeps_its_predicted_rates_within_the_limits():
         CvxpyRobotMPC(rob, mpc.Q, mpc.R, rate_limits=[1.0, -1.0, 1.0])
     with pytest.raises(ValueError, match=r"point must be an integer in \[0, 14\]"):
         S.rate_point("ur5-3", 15)
+
+
+def test_the_robot_study_gives_the_same_files_on_another_engine(tmp_path):
+    """Two units serially and on two threads: byte-identical robots.csv and robots_payload.csv."""
+    kw = dict(robots=["two-link-vertical"], optimizers=["random", "tso"], controllers=["mpc"], seeds=1, n_agents=4,
+              n_iter=2)
+    S.run_robots(tmp_path / "serial", **kw)
+    S.run_robots(tmp_path / "threads", jobs=2, backend="threading", **kw)
+    for name in (S.ROBOTS_FILE, S.PAYLOAD_FILE):
+        assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "threads" / name).read_bytes(), name
