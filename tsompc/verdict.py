@@ -171,7 +171,7 @@ def _facts(data: str) -> dict:
     return f
 
 
-def _robots_sentence(rob: dict) -> str:
+def robots_sentence(rob: dict) -> str:
     """The robot chapter's answer in one sentence, from :func:`tsompc.robots.study.verdict_facts`."""
     two = [r for r in ("two-link", "two-link-vertical") if r in rob]
     ur5 = [r for r in ("ur5-3", "ur5-6") if r in rob]
@@ -185,8 +185,9 @@ def _robots_sentence(rob: dict) -> str:
                       for r in ur5)
     ctc_wins = all(rob[r]["ctc"]["median_fod"] < rob[r]["mpc"]["median_fod"] for r in ur5)
     rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in ur5 if "rate_best" in rob[r])
-    return (f"Does it carry over to real manipulators (pinocchio models at their own torque and velocity limits, "
-            f"accurate plant)? On the paper's arm, horizontal and vertical, the MPC tunes better with {arm}; "
+    energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in ur5 if "rate_best" in rob[r]]
+    return (f"Does it carry over to real manipulators (pinocchio models at their own torque limits and the UR5's "
+            f"velocity limits, accurate plant)? On the paper's arm, horizontal and vertical, the MPC tunes better with {arm}; "
             f"on the UR5 (3 and 6 joints), whose velocity limits bind and Eq 6 does not know, "
             + ("the best-tuned CTC beats the best-tuned MPC" if ctc_wins else "the verdict is mixed")
             + f" (median FoD {pairs})"
@@ -195,7 +196,9 @@ def _robots_sentence(rob: dict) -> str:
             + "; with the velocity limits in its QP, a 15-point sweep of the MPC "
             + ("beats every tuned CTC run" if all(rob[r].get("rate_best", np.inf) < rob[r]["ctc_best_run"] for r in ur5)
                else "does not beat every tuned CTC run")
-            + f" (best FoD {rate}).")
+            + f" (best FoD {rate}), at "
+            + (f"{energy[0]:.1f}" if len({round(e, 1) for e in energy}) == 1 else f"{min(energy):.1f} to {max(energy):.1f}")
+            + " times the best CTC cell's median energy, with a limit in its QP that the CTC has no counterpart for.")
 
 
 def small_r() -> dict:
@@ -321,7 +324,7 @@ def beyond(data=DATA) -> dict:
             f"{e['itae']:.1f} times the CTC's median energy, and on the four-objective fronts (FoD, peak torque, "
             f"energy, robustness) the CTC covers more (hypervolume {f['hv']['ctc']:.2f} against "
             f"{f['hv']['mpc']:.2f}): neither dominates."),
-        "chapter-robots": _robots_sentence(f["robots"]),
+        "chapter-robots": robots_sentence(f["robots"]),
         "chapter-nmpc": (
             f"What would the nonlinear MPC that §1 calls too costly cost? IPOPT takes {f['nmpc_ratio']:.0f} times "
             f"the compiled LPV-MPC's time per step (accurate plant, unit step, one benchmark run)."),

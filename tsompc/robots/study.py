@@ -813,7 +813,8 @@ def run_rate_sweep(out, *, robots=RATE_ROBOTS, jobs: int = 1, progress: bool = F
 def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
     """The numbers of the robot verdict, per robot: the counts of :func:`controller_effect`, the best cell
     (lowest median FoD) of each family with its median FoD and median energy, and, with ``rate``, the best
-    FoD of the rate-aware sweep that keeps the limits against the best FoD of any tuned CTC run."""
+    FoD of the rate-aware sweep that keeps the limits (and that design's energy) against the best FoD of any
+    tuned CTC run."""
     summ = summary(runs).set_index(["robot", "controller", "optimizer"])
     out = {}
     for r in _ordered_robots(runs):
@@ -829,8 +830,9 @@ def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
         feasible = ctc_runs[ctc_runs["success"]]
         entry["ctc_best_run"] = float(feasible["fod"].min()) if len(feasible) else np.inf
         if rate is not None and r in set(rate["robot"]):
-            g = rate[(rate["robot"] == r) & rate["within_limits"] & ~rate["failed"]]
-            entry["rate_best"] = float(g["fod"].min()) if len(g) else np.inf
+            g = rate[(rate["robot"] == r) & rate["within_limits"] & ~rate["failed"]].sort_values("fod")
+            entry["rate_best"] = float(g["fod"].iloc[0]) if len(g) else np.inf
+            entry["rate_best_u_l2"] = float(g["u_l2"].iloc[0]) if len(g) else np.nan
         out[r] = entry
     return out
 
