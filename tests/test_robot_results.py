@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("pinocchio")
+pytestmark = pytest.mark.usefixtures("robots_compiled")   # one numba compile per test run (conftest)
 
 from tsompc.names import ROBOT_NAMES, STUDY_CONTROLLERS  # noqa: E402
 from tsompc.reproducibility import assert_close, check_rerun, recorded_platform  # noqa: E402
@@ -65,11 +66,12 @@ def test_the_payload_scan_holds_every_feasible_design_at_every_fraction():
 
 
 # one MPC and one CTC run on the robots whose velocity limits bind (chapter 19 recomputes a third, TSO-CTC on the
-# three-joint UR5); the tuning is recomputed, its design's measures replayed once (not measured twice)
-ROBOT_SAMPLE = [("ur5-3", "tso", "mpc", 0), ("ur5-6", "tso", "ctc", 1)]
+# three-joint UR5); the tuning is recomputed, its design's measures replayed once (not measured twice). The CTC
+# run and the chapter's also go to CI's emulated foreign platform; the MPC run, whose tuning costs 10 s here and
+# several times that beside the other tests, does not.
+ROBOT_SAMPLE = [pytest.param("ur5-3", "tso", "mpc", 0), pytest.param("ur5-6", "tso", "ctc", 1, marks=pytest.mark.recompute)]
 
 
-@pytest.mark.recompute
 @pytest.mark.parametrize("robot, optimizer, kind, replicate", ROBOT_SAMPLE)
 def test_book_robot_rows_are_reproduced_from_their_seeds(robot, optimizer, kind, replicate):
     """By the contract: the tuned value identical on the recorded platform (then the whole row), within

@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 pytest.importorskip("pinocchio")
+pytestmark = pytest.mark.usefixtures("robots_compiled")   # one numba compile per test run (conftest)
 
 from tsompc import PAPER_FOURIER, fourier  # noqa: E402
 from tsompc.closed_loop import Response  # noqa: E402

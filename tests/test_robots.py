@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 pin = pytest.importorskip("pinocchio")
+pytestmark = pytest.mark.usefixtures("robots_compiled")   # one numba compile per test run (conftest)
 
 from tsompc.arm import TwoLinkArm  # noqa: E402
 from tsompc.closed_loop import simulate  # noqa: E402
