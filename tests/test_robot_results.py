@@ -101,8 +101,9 @@ def test_book_robot_rows_are_reproduced_from_their_seeds(robot, optimizer, kind,
 def test_stored_designs_of_every_robot_replay():
     """One feasible design per robot and controller (the best) replays its step and Fourier measures."""
     runs, _ = _runs()
-    best = runs[runs["success"]].sort_values("fod").groupby(["robot", "controller"]).head(1)
+    best = S.best_designs(runs).reset_index()
     assert len(best) == len(ROBOT_NAMES) * 2
+    assert best.equals(S.best_designs(runs.sample(frac=1.0, random_state=1)).reset_index())   # order-free
     for _, row in best.iterrows():
         x = _params(row["robot"], row["controller"], row)
         ev = S.evaluate(row["robot"], row["controller"], x[None]).iloc[0]

@@ -77,7 +77,7 @@ __all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "PAYL
            "bounds_hit", "run_robot_front", "run_robot_fronts", "load_robot_fronts", "model", "summary",
            "chosen_bounds", "controller_effect", "payload_summary", "front_objectives", "RATE_ROBOTS", "RATE_QD",
            "RATE_R", "RATE_MARGIN", "RATE_FILE", "RATE_COLUMNS", "rate_mpc", "rate_point", "load_rate",
-           "run_rate_sweep", "verdict_facts"]
+           "run_rate_sweep", "verdict_facts", "best_designs"]
 
 #: Default optimizers of the robot study: TSO and two baselines of :data:`~tsompc.names.STUDY_OPTIMIZERS`.
 ROBOT_OPTIMIZERS = ("tso", "cmaes", "random")
@@ -810,6 +810,19 @@ def run_rate_sweep(out, *, robots=RATE_ROBOTS, jobs: int = 1, progress: bool = F
     return frames["rate"]
 
 
+def best_designs(runs: pd.DataFrame) -> pd.DataFrame:
+    """The best tuned design of each (robot, controller), indexed by them: the feasible run with the lowest
+    FoD, ties (many MPC runs of the paper's arm end at FoD 0) broken by the order of the optimizers and the
+    replicates. The sort is stable and the tie-break explicit: NumPy's sorts, vectorised differently on
+    different CPUs, may order equal keys differently."""
+    ok = runs[runs["success"]]
+    key = ok.assign(_p=ok["optimizer"].map(STUDY_OPTIMIZERS.index))
+    key = key.sort_values(["fod", "_p", "replicate"], kind="stable")
+    best = key.drop(columns="_p").groupby(["robot", "controller"], sort=False).head(1)
+    best = best.assign(_r=best["robot"].map(ROBOT_NAMES.index)).sort_values(["_r", "controller"], kind="stable")
+    return best.drop(columns="_r").set_index(["robot", "controller"])
+
+
 def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
     """The numbers of the robot verdict, per robot: the counts of :func:`controller_effect`, the best cell
     (lowest median FoD) of each family with its median FoD and median energy, and, with ``rate``, the best
@@ -830,7 +843,8 @@ def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
         feasible = ctc_runs[ctc_runs["success"]]
         entry["ctc_best_run"] = float(feasible["fod"].min()) if len(feasible) else np.inf
         if rate is not None and r in set(rate["robot"]):
-            g = rate[(rate["robot"] == r) & rate["within_limits"] & ~rate["failed"]].sort_values("fod")
+            g = rate[(rate["robot"] == r) & rate["within_limits"] & ~rate["failed"]].sort_values(["fod", "point"],
+                                                                                                 kind="stable")
             entry["rate_best"] = float(g["fod"].iloc[0]) if len(g) else np.inf
             entry["rate_best_u_l2"] = float(g["u_l2"].iloc[0]) if len(g) else np.nan
         out[r] = entry
