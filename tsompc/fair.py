@@ -57,7 +57,7 @@ from .trajectories import step
 
 __all__ = ["FAIR_PROTOCOL", "FAIR_BOXES", "PHYSICAL_BOUNDS", "bounds_hit", "OBJECTIVES", "BOUND_MARGIN", "FAIR_FILE", "FAIR_COLUMNS", "fair_seed",
            "designs", "objective", "evaluate", "run_one", "run_fair", "box_position", "box_bound_cells",
-           "negative_fod_designs", "load_fair", "summary", "controller_effect"]
+           "negative_fod_designs", "load_fair", "summary", "controller_effect", "run_budget"]
 
 #: The paper's simulator and protocol with the CTC given the MPC's actuator: |u| <= 500 N m per joint.
 FAIR_PROTOCOL = Protocol(ctc_u_max=500.0)
@@ -100,6 +100,17 @@ def fair_seed(root_seed: int, optimizer: str, controller: str, objective: str, r
     from .runner import unit_seed
 
     return unit_seed(root, (i, j, r, _FAIR_KEY, k))
+
+
+def run_budget(protocol: Protocol, n_agents=None, n_iter=None, budget=None) -> tuple[int, int, int]:
+    """``(n_agents, n_iter, budget)`` of a run: the protocol's 30 agents and 50 iterations unless given,
+    the budget ``n_agents * n_iter`` unless given; ValueError naming the argument and its range."""
+    n_agents = protocol.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
+    n_iter = protocol.n_iter if n_iter is None else positive_int("n_iter", n_iter)
+    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
+    if budget > n_agents * n_iter:
+        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
+    return n_agents, n_iter, budget
 
 
 def _box(controller: str) -> tuple[np.ndarray, np.ndarray]:
@@ -187,11 +198,7 @@ def run_one(optimizer: str, controller: str, objective_name: str, replicate: int
     _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
     _choice("controller", controller, STUDY_CONTROLLERS)
     _choice("objective", objective_name, OBJECTIVES)
-    n_agents = protocol.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
-    n_iter = protocol.n_iter if n_iter is None else positive_int("n_iter", n_iter)
-    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
-    if budget > n_agents * n_iter:
-        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
+    n_agents, n_iter, budget = run_budget(protocol, n_agents, n_iter, budget)
     root = protocol.root_seed if root_seed is None else root_seed
     seed = fair_seed(root, optimizer, controller, objective_name, replicate)
     lb, ub = _box(controller)
@@ -333,11 +340,7 @@ def run_fair(out, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_CONTROLLERS,
     objectives = _distinct("objectives", objectives, OBJECTIVES)
     seeds = positive_int("seeds", seeds)
     jobs = check_engine(backend, jobs, scheduler)
-    n_agents = protocol.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
-    n_iter = protocol.n_iter if n_iter is None else positive_int("n_iter", n_iter)
-    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
-    if budget > n_agents * n_iter:
-        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
+    n_agents, n_iter, budget = run_budget(protocol, n_agents, n_iter, budget)
     store = fair_store(out)
     previous = store.read_provenance()
     setting = json.loads(json.dumps({"config_id": config_id(protocol), "n_agents": n_agents, "n_iter": n_iter,

@@ -65,9 +65,10 @@ import pandas as pd
 
 from .. import __version__
 from .._validation import nonnegative_scalar, positive_int
-from ..fair import BOUND_MARGIN, FAIR_BOXES, FAIR_PROTOCOL
+from ..fair import BOUND_MARGIN, FAIR_BOXES, FAIR_PROTOCOL, run_budget
 from ..names import ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
 from ..protocol import demerit, measure
+from ..study import _choice
 
 __all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "PAYLOAD_FRACTIONS", "TRANSIENT",
            "TRACK_DURATION", "MAX_JOINTS", "PHYSICAL_BOUNDS", "ROBOTS_FILE", "PAYLOAD_FILE", "FRONTS_FILE",
@@ -122,12 +123,6 @@ _KEY = ["robot", "controller", "optimizer", "replicate"]
 #: Bounds that stand for weight 0 (as in :data:`tsompc.fair.PHYSICAL_BOUNDS`): the MPC's rate and
 #: input weights at their lower ends.
 PHYSICAL_BOUNDS = {"mpc": {"Qd", *(f"R{j}" for j in range(1, MAX_JOINTS + 1))}, "ctc": set()}
-
-
-def _choice(name, value, allowed):
-    if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
-    return value
 
 
 @functools.lru_cache(maxsize=64)
@@ -376,15 +371,6 @@ def bounds_hit(robot: str, kind: str, positions) -> list[list[tuple[str, str, bo
              for n, p in zip(names, row) if p <= BOUND_MARGIN or p >= 1.0 - BOUND_MARGIN] for row in P]
 
 
-def _check_budget(n_agents, n_iter, budget):
-    n_agents = FAIR_PROTOCOL.n_agents if n_agents is None else positive_int("n_agents", n_agents, minimum=2)
-    n_iter = FAIR_PROTOCOL.n_iter if n_iter is None else positive_int("n_iter", n_iter)
-    budget = n_agents * n_iter if budget is None else positive_int("budget", budget)
-    if budget > n_agents * n_iter:
-        raise ValueError(f"budget must be an integer in [1, n_agents * n_iter = {n_agents * n_iter}]; got {budget}")
-    return n_agents, n_iter, budget
-
-
 def _empty_row() -> dict:
     return {c: np.nan for c in (*_MEASURES, *_TRACK, *_PARAMS, *_Y, *_POS)}
 
@@ -404,7 +390,7 @@ def run_one(robot: str, optimizer: str, kind: str, replicate: int, *, n_agents: 
     _choice("robot", robot, ROBOT_NAMES)
     _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
     _choice("controller", kind, STUDY_CONTROLLERS)
-    n_agents, n_iter, budget = _check_budget(n_agents, n_iter, budget)
+    n_agents, n_iter, budget = run_budget(FAIR_PROTOCOL, n_agents, n_iter, budget)
     seed = robot_seed(FAIR_PROTOCOL.root_seed if root_seed is None else root_seed, robot, optimizer, kind, replicate)
     lb, ub = _bounds(robot, kind)
     opt = make_optimizer(optimizer, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed)
@@ -509,7 +495,7 @@ def run_robots(out, *, robots=ROBOT_NAMES, optimizers=ROBOT_OPTIMIZERS, controll
     controllers = _distinct("controllers", controllers, STUDY_CONTROLLERS)
     seeds = positive_int("seeds", seeds)
     jobs = check_engine(backend, jobs, scheduler)
-    n_agents, n_iter, budget = _check_budget(n_agents, n_iter, budget)
+    n_agents, n_iter, budget = run_budget(FAIR_PROTOCOL, n_agents, n_iter, budget)
     store = robots_store(out)
     setting = _setting(n_agents, n_iter, budget, ROBOT_NAMES)
     previous = store.read_provenance()
