@@ -319,3 +319,37 @@ def test_the_box_qp_solver_agrees_with_daqp():
         np.testing.assert_allclose(x, ref, atol=1e-6 * u_max, rtol=0)
         active_seen += int(np.any(np.isclose(np.abs(x), u_max)))
     assert active_seen >= len(cases) // 2
+
+
+# --------------------------------------------------------------------------------------
+# the prediction step: a horizon of Hp moves held m samples each
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("m", [2, 5])
+def test_a_prediction_step_is_the_mpc_of_the_coarser_sample_on_the_subsampled_reference(m):
+    Q, R = np.array([1.0, 1.0, 1e-2, 1e-2]), np.array([1e-4, 1e-4])
+    fine = CondensedMPC(Q, R, u_max=5.0, prediction_step=m)
+    coarse = CondensedMPC(Q, R, u_max=5.0, Ts=0.01 * m)
+    r, _ = fourier(**PAPER_FOURIER).sample(0.01, 10 * m + 1)
+    x = np.array([[0.1, -0.2, 0.3, 0.1]])
+    np.testing.assert_array_equal(fine.plan(x, r), coarse.plan(x, r[::m]))
+    assert fine.preview == 10 * m
+    Ad, _ = fine.model(x)
+    np.testing.assert_array_equal(Ad, coarse.model(x)[0])
+
+
+@pytest.mark.parametrize("integrator", ["euler", "dopri"])
+def test_the_compiled_loop_with_a_prediction_step_is_the_reference_loop(integrator):
+    Q = np.array([[1.0, 1.0, 1e-2, 1e-2], [1.0, 1.0, 1e-3, 1e-3]])
+    mpc = CondensedMPC(Q, np.full((2, 2), 1e-6), u_max=2.0, discretization="euler", on_failure="nan", prediction_step=3)
+    a = mpc.simulate(Plant(integrator=integrator), step(), 1.0)
+    b = simulate(mpc, Plant(integrator=integrator), step(), 1.0)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert np.abs(a.u).max() <= 2.0
+
+
+@pytest.mark.parametrize("bad", [0, 1001, 2.5, "2"])
+def test_a_bad_prediction_step_is_named(bad):
+    with pytest.raises(ValueError, match="prediction_step"):
+        CondensedMPC(np.ones(4), np.zeros(2), prediction_step=bad)

@@ -259,3 +259,127 @@ def test_table1_gains_needs_an_explicit_reading():
 def test_u_max_beyond_the_torque_limit_is_refused(bad):
     with pytest.raises(ValueError, match=r"u_max must be a finite number in \(0, 1e\+09\] N m"):
         ComputedTorque(TwoLinkArm(), kp=[1, 1], kd=[1, 1], u_max=bad)
+
+
+# --------------------------------------------------------------------------------------
+# the family at a torque limit: per-joint clip, direction-preserving scale, 2-DOF prefilter
+# --------------------------------------------------------------------------------------
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+from tsompc.arm import dynamics_terms  # noqa: E402
+from tsompc.ctc import Prefilter, scaled_torque  # noqa: E402
+
+
+def _split(arm, x, r, a, kp, kd):
+    """``u0 = D a + C qd`` and the feedback torque ``w = D v_fb`` of each row, in NumPy."""
+    u0, w = np.empty((len(x), 2)), np.empty((len(x), 2))
+    for i, (q1, q2, w1, w2) in enumerate(x):
+        d11, d12, d22, c11, c12, c21 = dynamics_terms(arm.params, q2, w1, w2)
+        D, C = np.array([[d11, d12], [d12, d22]]), np.array([[c11, c12], [c21, 0.0]])
+        f = kd[i] * (r[i, 2:] - x[i, 2:]) + kp[i] * (r[i, :2] - x[i, :2])
+        u0[i], w[i] = D @ a[i] + C @ x[i, 2:], D @ f
+    return u0, w
+
+
+states = st.lists(st.floats(-2.0, 2.0), min_size=4, max_size=4)
+
+
+@settings(max_examples=60, deadline=None)
+@given(x=states, ref=st.lists(st.floats(-2.0, 2.0), min_size=2, max_size=2),
+       gains=st.lists(st.floats(0.0, 1e5), min_size=4, max_size=4), u_max=st.floats(0.1, 500.0))
+def test_scaled_saturation_holds_the_limits_and_keeps_the_direction(x, ref, gains, u_max):
+    x = np.array([x])
+    r = np.array([[ref[0], ref[1], 0.0, 0.0]])
+    kp, kd = np.array([gains[:2]]), np.array([gains[2:]])
+    ctc = ComputedTorque(ARM, kp=kp, kd=kd, u_max=u_max, saturation="scale")
+    u = ctc.control(x, r, np.zeros(2))
+    assert np.all(np.abs(u) <= u_max * (1 + 1e-12))                      # the limits hold
+    u0, w = _split(ARM, x, r, np.zeros((1, 2)), kp, kd)
+    np.testing.assert_allclose(u, scaled_torque(u0, w, u_max), rtol=1e-9, atol=1e-9 * u_max)   # the oracle
+    free = ComputedTorque(ARM, kp=kp, kd=kd).control(x, r, np.zeros(2))
+    if np.all(np.abs(free) <= u_max):                                   # nothing saturates: scale = clip = free
+        np.testing.assert_allclose(u, free, rtol=1e-12, atol=1e-12 * u_max)
+        clip = ComputedTorque(ARM, kp=kp, kd=kd, u_max=u_max).control(x, r, np.zeros(2))
+        np.testing.assert_allclose(u, clip, rtol=1e-12, atol=1e-12 * u_max)
+    elif np.all(np.abs(u0) < u_max) and np.linalg.norm(w) > 1e-9:       # saturates: parallel to the free command
+        d = (u - u0)[0]
+        cross = d[0] * w[0, 1] - d[1] * w[0, 0]
+        assert abs(cross) <= 1e-9 * np.linalg.norm(d) * np.linalg.norm(w[0]) + 1e-12
+        assert d @ w[0] >= 0.0 and np.max(np.abs(u)) == pytest.approx(u_max, rel=1e-12)
+
+
+def test_clip_bends_the_direction_and_scale_does_not():
+    x, r = np.zeros((1, 4)), np.array([[1.0, 0.2, 0.0, 0.0]])
+    kp, kd = np.full((1, 2), 1e4), np.full((1, 2), 100.0)
+    free = ComputedTorque(ARM, kp=kp, kd=kd).control(x, r, np.zeros(2))[0]
+    clip = ComputedTorque(ARM, kp=kp, kd=kd, u_max=5.0).control(x, r, np.zeros(2))[0]
+    scale = ComputedTorque(ARM, kp=kp, kd=kd, u_max=5.0, saturation="scale").control(x, r, np.zeros(2))[0]
+    angle = lambda a, b: np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b)))
+    assert angle(scale, free) < 1e-6 and angle(clip, free) > 5.0        # clip: both at 5 N m, 45 degrees
+    np.testing.assert_allclose(clip, [5.0, 5.0])
+
+
+def test_scaled_torque_when_the_non_feedback_terms_alone_leave_the_box():
+    u = scaled_torque([[7.0, 0.0]], [[1.0, 1.0]], 5.0)                   # u0 outside, w pushes further: alpha 0
+    np.testing.assert_array_equal(u, [[5.0, 0.0]])
+    u = scaled_torque([[7.0, 0.0]], [[-4.0, 1.0]], 5.0)                  # w brings it back in: alpha 1
+    np.testing.assert_allclose(u, [[3.0, 1.0]])
+    u = scaled_torque([[0.0, 4.0]], [[2.0, 2.0]], 5.0)                   # joint 2 binds: alpha 1/2, then nothing to clip
+    np.testing.assert_allclose(u, [[1.0, 5.0]])
+
+
+def test_the_scaled_ctc_holds_the_limits_in_a_closed_loop_and_nan_stays_nan():
+    ctc = ComputedTorque(ARM, kp=[[1e4, 1e4], [50, 50]], kd=[[200, 200], [11, 11]], u_max=2.0, saturation="scale")
+    resp = simulate(ctc, Plant(), step(), 2.0)
+    assert np.abs(resp.u).max() <= 2.0 and np.abs(resp.u[0]).max() == pytest.approx(2.0)
+    u = ctc.control(np.array([[np.nan, 0, 0, 0], [0, 0, 0, 0]]), np.array([[1.0, 1.0, 0, 0]]), np.zeros(2))
+    assert np.isnan(u[0]).all() and np.isfinite(u[1]).all()
+
+
+def test_the_prefilter_is_the_exact_critically_damped_step_response():
+    w, Ts, n = np.array([3.0, 30.0]), 0.01, 200
+    f = Prefilter(w, 2, 2, Ts)
+    x = np.zeros((2, 4))
+    ys, yds, ydds = [], [], []
+    for _ in range(n):
+        y, yd, ydd = f.output(x, np.array([1.0, -0.5]))
+        ys.append(y.copy()), yds.append(yd.copy()), ydds.append(ydd.copy())
+    t = np.arange(n)[:, None] * Ts
+    for j, target in enumerate((1.0, -0.5)):
+        exact = target * (1 - (1 + w * t) * np.exp(-w * t))
+        np.testing.assert_allclose(np.array(ys)[:, :, j], exact, atol=1e-12)
+        np.testing.assert_allclose(np.array(yds)[:, :, j], target * w * w * t * np.exp(-w * t), atol=1e-10)
+        mean = (target * w * w * (t + Ts) * np.exp(-w * (t + Ts)) - np.array(yds)[:, :, j]) / Ts   # over the sample
+        np.testing.assert_allclose(np.array(ydds)[:, :, j], mean, atol=1e-8)
+    f.reset()
+    y, yd, _ = f.output(np.array([[0.3, 0.1, 2.0, 0.0]] * 2), np.zeros(2))   # starts at the measured state
+    np.testing.assert_array_equal(y, [[0.3, 0.1]] * 2)
+    np.testing.assert_array_equal(yd, [[2.0, 0.0]] * 2)
+
+
+def test_a_two_dof_ctc_tracks_its_filter_and_a_fast_filter_is_the_one_dof_ctc():
+    slow = ComputedTorque(ARM, kp=[400, 400], kd=[40, 40], bandwidth=5.0)
+    resp = simulate(slow, Plant(integrator="dopri"), step(), 3.0)
+    t = resp.t
+    target = 1 - (1 + 5.0 * t) * np.exp(-5.0 * t)
+    assert np.abs(resp.q[0, :, 0] - target).max() < 0.01                 # follows the filtered step
+    m = step_metrics(resp.t, resp.q, axis=1)
+    assert np.all(m.overshoot < 0.005)
+    fast = ComputedTorque(ARM, kp=[50, 50], kd=[11, 11], bandwidth=1e6, saturation="scale", u_max=500)
+    one = ComputedTorque(ARM, kp=[50, 50], kd=[11, 11])
+    a, b = simulate(fast, Plant(), step(), 1.0), simulate(one, Plant(), step(), 1.0)
+    np.testing.assert_array_equal(a.u[:, 0], 0.0)                       # the filter passes the step within one
+    np.testing.assert_allclose(a.x[:, 1:], b.x[:, :-1], atol=1e-9)      # sample: the 1-DOF CTC, one sample late
+    assert slow.Ts == 0.01 and one.Ts is None
+    with pytest.raises(ValueError, match="plant"):
+        simulate(ComputedTorque(ARM, kp=[50, 50], kd=[11, 11], bandwidth=5.0, Ts=0.02), Plant(), step(), 0.1)
+
+
+@pytest.mark.parametrize("kwargs, match", [({"saturation": "cut"}, "saturation must be one of"),
+                                           ({"bandwidth": 0.0}, r"bandwidth must be .* \(0, 1e\+06\]"),
+                                           ({"bandwidth": [1.0, 2.0, 3.0]}, "bandwidth must be"),
+                                           ({"bandwidth": np.nan}, "bandwidth must be")])
+def test_bad_family_arguments_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ComputedTorque(ARM, kp=[[50, 50], [20, 20]], kd=[[11, 11], [9, 9]], u_max=5.0, **kwargs)

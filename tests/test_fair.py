@@ -89,8 +89,9 @@ def test_box_position_and_bound_hits():
 
 
 def _cell_rows(controller, positions):
-    return [{"objective": "fod", "controller": controller, "optimizer": "tso", "success": True,
-             **{f"pos{k + 1}": (p[k] if k < len(p) else np.nan) for k in range(4)}} for p in positions]
+    return [{"u_max": 500.0, "objective": "fod", "controller": controller, "variant": fair.VARIANTS[controller][0],
+             "optimizer": "tso", "success": True,
+             **{f"pos{k + 1}": (p[k] if k < len(p) else np.nan) for k in range(5)}} for p in positions]
 
 
 def test_box_bound_cells_count_half_or_more_at_a_chosen_bound():
@@ -138,8 +139,8 @@ def test_run_one_rejects_bad_arguments():
 
 def test_run_fair_resumes_and_records_its_platform(tmp_path, monkeypatch):
     out = tmp_path / "fair"
-    runs = fair.run_fair(out, optimizers=["random"], controllers=["ctc"], objectives=["itae"], seeds=2, **TINY,
-                         argv=["test"])
+    runs = fair.run_fair(out, optimizers=["random"], controllers=["ctc"], variants=["clip"], objectives=["itae"],
+                         seeds=2, **TINY, argv=["test"])
     assert len(runs) == 2 and list(runs.columns) == list(fair.FAIR_COLUMNS)
     record = json.loads((out / "fair_study_provenance.json").read_text())
     assert record["sessions"][0]["platform"]["simd"] and record["budget"] == 12
@@ -147,7 +148,8 @@ def test_run_fair_resumes_and_records_its_platform(tmp_path, monkeypatch):
         raise AssertionError(f"a stored run was recomputed: {args}")
 
     monkeypatch.setattr(fair, "run_one", no_rerun)
-    again = fair.run_fair(out, optimizers=["random"], controllers=["ctc"], objectives=["itae"], seeds=2, **TINY)
+    again = fair.run_fair(out, optimizers=["random"], controllers=["ctc"], variants=["clip"], objectives=["itae"],
+                          seeds=2, **TINY)
     pd.testing.assert_frame_equal(again, runs)
     assert len(json.loads((out / "fair_study_provenance.json").read_text())["sessions"]) == 2
 
@@ -163,7 +165,8 @@ def test_run_fair_rejects_bad_arguments(tmp_path, kwargs, match):
 
 
 def test_run_fair_refuses_another_setting_and_a_file(tmp_path):
-    fair.run_fair(tmp_path, optimizers=["random"], controllers=["ctc"], objectives=["fod"], seeds=1, **TINY)
+    fair.run_fair(tmp_path, optimizers=["random"], controllers=["ctc"], variants=["clip"], objectives=["fod"], seeds=1,
+                  **TINY)
     with pytest.raises(ValueError, match="fair study of another setting"):
         fair.run_fair(tmp_path, optimizers=["random"], controllers=["ctc"], objectives=["fod"], seeds=1,
                       n_agents=4, n_iter=4)
@@ -206,13 +209,25 @@ def test_a_tiny_front_is_non_dominated_and_reproducible():
 
 def test_hypervolume_and_effort_on_a_hand_example():
     ref = fronts.HV_REFERENCE
-    pts = pd.DataFrame({"controller": ["ctc", "ctc", "mpc"], "seed": [0, 0, 0],
+    pts = pd.DataFrame({"u_max": 500.0, "controller": ["ctc", "ctc", "mpc"], "variant": ["clip", "clip", "hp10"],
+                        "seed": [0, 0, 0],
                         "fod": [0.5 * ref["fod"], 0.25 * ref["fod"], 2.0 * ref["fod"]],
                         "u_peak": [0.5 * ref["u_peak"], ref["u_peak"] * 0.75, 0.1 * ref["u_peak"]],
                         "u_l2": [0.5 * ref["u_l2"]] * 3, "c_min": [0.5] * 3})
     hv = fronts.hypervolumes(pts).set_index("controller")["hypervolume"]
     # two boxes in (fod, u_peak) of 0.5 x 0.5 and 0.75 x 0.25 overlapping in 0.5 x 0.25, times 0.5 x 0.5
     assert hv["ctc"] == pytest.approx((0.25 + 0.1875 - 0.125) * 0.25) and hv["mpc"] == 0.0
+    sweep = fronts.hypervolume_sweep(pd.concat([pts, pts.assign(seed=1)]), ("ctc", "clip"), ("mpc", "hp10"),
+                                     fod_references=[1.0, 3.0])
+    assert sweep["a12_a_larger"].iloc[0] == 1.0 and sweep["median_b"].iloc[0] == 0.0
+    assert sweep["median_b"].iloc[1] > 0                                 # a FoD reference of 3 counts the MPC's point
+    cov = fronts.coverage(pts, ("ctc", "clip"), ("mpc", "hp10"))
+    assert cov == {"points_a": 2, "points_b": 1, "a_dominated_by_b": 0.0, "b_dominated_by_a": 0.0}
+    cov = fronts.coverage(pts, ("ctc", "clip"), ("mpc", "hp10"), objectives=["u_l2", "c_min"])
+    assert cov["a_dominated_by_b"] == 0.0 and cov["b_dominated_by_a"] == 0.0    # equal points do not dominate
+    worse = pts.assign(u_l2=[0.5 * ref["u_l2"]] * 2 + [0.9 * ref["u_l2"]])
+    assert fronts.coverage(worse, ("ctc", "clip"), ("mpc", "hp10"), objectives=["u_l2", "c_min"])[
+        "b_dominated_by_a"] == 1.0
     eff = fronts.effort_at(pts, [0.3, 0.1]).set_index(["controller", "fod_at_most"])
     assert eff.loc[("ctc", 0.3), "u_peak"] == 375.0 and np.isnan(eff.loc[("ctc", 0.1), "u_peak"])
 
@@ -300,3 +315,82 @@ def test_no_verdict_of_the_book_comes_from_a_box_bound_cell():
     pushed.loc[sel, "pos1"] = 1.0                       # kp1 at its (chosen) upper end in every run
     assert fair.box_bound_cells(pushed).set_index(["objective", "controller", "optimizer"]).loc[
         ("fod", "ctc", "tso"), "box_bound"]
+
+
+# --------------------------------------------------------------------------------------
+# the variants and the actuator's authority
+# --------------------------------------------------------------------------------------
+
+def test_the_fair_seeds_of_the_first_variants_at_500_are_those_of_the_fair_study():
+    base = fair.fair_seed(2022, "cmaes", "ctc", "itae", 5)
+    assert fair.fair_seed(2022, "cmaes", "ctc", "itae", 5, "clip", 500.0) == base
+    s = np.random.SeedSequence(2022, spawn_key=(7, 0, 5, 3, 1, 1)).generate_state(1, np.uint32)[0]
+    assert fair.fair_seed(2022, "cmaes", "ctc", "itae", 5, "scale") == int(s)
+    s = np.random.SeedSequence(2022, spawn_key=(7, 1, 5, 3, 1, 1, 5000)).generate_state(1, np.uint32)[0]
+    assert fair.fair_seed(2022, "cmaes", "mpc", "itae", 5, "covering", 5.0) == int(s)
+    every = {fair.fair_seed(2022, "tso", c, "fod", 0, v, u) for c in ("ctc", "mpc") for v in fair.VARIANTS[c]
+             for u in (0.5, 5.0, 500.0)}
+    assert len(every) == 5 * 3
+    with pytest.raises(ValueError, match=r"u_max must be .*\(0, 500\]"):
+        fair.fair_seed(2022, "tso", "ctc", "fod", 0, "clip", 600.0)
+    with pytest.raises(ValueError, match="variant must be one of hp10, covering"):
+        fair.fair_seed(2022, "tso", "mpc", "fod", 0, "clip")
+
+
+def test_bang_bang_time_and_the_covering_horizon():
+    assert fair.bang_bang_time(500.0) == pytest.approx(2 * np.sqrt(0.208 / 500), rel=1e-3)
+    assert fair.bang_bang_time(5.0) == pytest.approx(10 * fair.bang_bang_time(500.0))
+    for u in (0.5, 1.0, 5.0, 10.0):
+        m = fair.covering_step(u)
+        assert m * fair.COVERING_HORIZON * 0.01 >= fair.bang_bang_time(u) > (m - 1) * fair.COVERING_HORIZON * 0.01
+        assert fair.covering_needed(u)
+    assert not fair.covering_needed(50.0) and fair.covering_step(500.0) == 1
+    p = fair.level_protocol(5.0, "mpc", "covering")
+    assert (p.horizon, p.prediction_step, p.u_max, p.ctc_u_max) == (20, 3, 5.0, 5.0)
+    assert fair.level_protocol(500.0, "ctc", "clip") == fair.FAIR_PROTOCOL
+    assert fair.level_protocol(5.0, "ctc", "2dof").ctc_saturation == "scale"
+    assert config_id(fair.level_protocol(500.0, "mpc", "hp10")) == config_id(fair.FAIR_PROTOCOL)
+
+
+def test_study_keys_leave_out_the_covering_mpc_where_it_is_not_needed():
+    keys = fair.study_keys((500.0, 5.0), ("tso",), seeds=1)
+    assert (5.0, "tso", "mpc", "covering", "fod", 0) in keys and (500.0, "tso", "mpc", "covering", "fod", 0) not in keys
+    assert len(keys) == 2 * (3 + 1) + 2 * (3 + 2)
+    assert keys[0][0] == 500.0
+    with pytest.raises(ValueError, match="variant must be one of clip, scale, 2dof, hp10, covering"):
+        fair.study_keys(variants=["pid"])
+
+
+def test_a_two_dof_run_searches_five_coordinates_and_reports_its_bandwidth():
+    row = fair.run_one("random", "ctc", "itae", 0, variant="2dof", u_max=5.0, **TINY)
+    assert row["variant"] == "2dof" and row["u_max"] == 5.0 and np.isfinite(row["wf"]) and np.isfinite(row["pos5"])
+    assert row["u_peak"] <= 5.0 + 1e-12
+    again = fair.evaluate("ctc", [[row["kp1"], row["kd1"], row["kp2"], row["kd2"], row["wf"]]],
+                          fair.level_protocol(5.0, "ctc", "2dof")).iloc[0]
+    assert again["itae"] == row["itae"]
+    assert fair.designs("ctc", [[0, 0, 0, 0, 2.0]])[0, 4] == 100.0
+    assert [n for n, _ in fair.bounds_hit("ctc", [[0.5, 0.5, 0.5, 0.5, 1.0]])[0]] == ["wf"]
+    mpc = fair.run_one("random", "mpc", "itae", 0, variant="covering", u_max=5.0, **TINY)
+    assert (mpc["horizon"], mpc["prediction_step"]) == (20.0, 3.0) and mpc["u_peak"] <= 5.0 + 1e-12
+
+
+def _runs(cells):
+    rows = []
+    for (u, o, c, v), values in cells.items():
+        rows += [{"u_max": u, "objective": "itae", "optimizer": o, "controller": c, "variant": v, "replicate": r,
+                  "value": x} for r, x in enumerate(values)]
+    return pd.DataFrame(rows)
+
+
+def test_the_verdict_is_taken_against_each_optimizers_best_variant():
+    runs = _runs({(5.0, "tso", "ctc", "clip"): [3.0, 3.1, 3.2, 3.3], (5.0, "tso", "ctc", "scale"): [1.0, 1.1, 1.2, 1.3],
+                  (5.0, "tso", "mpc", "hp10"): [2.0, 2.1, 2.2, 2.3], (5.0, "cmaes", "ctc", "clip"): [1.0] * 4,
+                  (5.0, "cmaes", "mpc", "hp10"): [np.inf] * 4, (5.0, "cmaes", "mpc", "covering"): [0.5] * 4})
+    best = fair.best_variants(runs).set_index(["optimizer", "controller"])["variant"]
+    assert best[("tso", "ctc")] == "scale" and best[("cmaes", "mpc")] == "covering"
+    table, counts = fair.controller_effect(runs, "itae", 5.0)
+    t = table.set_index("optimizer")
+    assert t.loc["tso", "a12_mpc_beats_ctc"] == 0.0 and t.loc["tso", "variant_ctc"] == "scale"
+    assert t.loc["cmaes", "a12_mpc_beats_ctc"] == 1.0 and t.loc["cmaes", "variant_mpc"] == "covering"
+    clip_only, _ = fair.controller_effect(runs, "itae", 5.0, variants={"ctc": "clip", "mpc": "hp10"})
+    assert clip_only.set_index("optimizer").loc["tso", "a12_mpc_beats_ctc"] == 1.0

@@ -157,7 +157,7 @@ def _engine_options(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from .names import FAIR_OBJECTIVES, ORIENTATIONS, ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
+    from .names import FAIR_OBJECTIVES, FAIR_VARIANTS, ORIENTATIONS, ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
 
     formatter = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(prog="python -m tsompc", description=DESCRIPTION, epilog=EXAMPLES,
@@ -214,6 +214,12 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--objectives", nargs="+", default=list(FAIR_OBJECTIVES), choices=FAIR_OBJECTIVES,
                     metavar="NAME", help="with --space fair: fod (Eq 9 as printed) and/or itae (Eq 10, 5 s step) "
                                          "(default both)")
+    st.add_argument("--u-max", nargs="+", type=float, default=[500.0], metavar="N_M",
+                    help="with --space fair: the common torque limits in N m, each in (0, 500] (default 500; several "
+                         "give the authority sweep)")
+    st.add_argument("--variants", nargs="+", default=None, choices=[v for c in ("ctc", "mpc") for v in FAIR_VARIANTS[c]],
+                    metavar="NAME", help="with --space fair: the controller variants (default all: ctc clip, scale, "
+                                         "2dof; mpc hp10, covering)")
     st.add_argument("--no-progress", action="store_true", help="no progress bar")
     _engine_options(st, "runs")
 
@@ -221,13 +227,19 @@ def _parser() -> argparse.ArgumentParser:
                         formatter_class=formatter,
                         description="NSGA-II (pymoo) fronts of both controllers at equal torque limits in the fair "
                                     "box (tsompc.fronts). Resumable: fronts already stored in --out are kept.",
-                        epilog="example:\n  python -m tsompc fronts --out book/data --seeds 10 --jobs 2")
+                        epilog="examples:\n  python -m tsompc fronts --out book/data --seeds 10 --jobs 2\n"
+                               "  python -m tsompc fronts --out book/data --u-max 10 --variants clip scale 2dof hp10 "
+                               "covering --seeds 5 --jobs 2")
     fr.add_argument("--out", type=Path, required=True, help="output directory (fronts.csv, fronts_provenance.json)")
     fr.add_argument("--seeds", type=int, default=10, help="NSGA-II runs per controller (default 10)")
     fr.add_argument("--pop-size", type=int, default=100, help="population (default 100)")
     fr.add_argument("--n-gen", type=int, default=100, help="generations (default 100)")
     fr.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
                     metavar="NAME", help="ctc, mpc or both (default both)")
+    fr.add_argument("--variants", nargs="+", default=None, choices=[v for c in ("ctc", "mpc") for v in FAIR_VARIANTS[c]],
+                    metavar="NAME", help="the controller variants (default each family's first: ctc clip, mpc hp10)")
+    fr.add_argument("--u-max", nargs="+", type=float, default=[500.0], metavar="N_M",
+                    help="the common torque limits in N m, each in (0, 500] (default 500)")
     _engine_options(fr, "fronts")
 
     ro = sub.add_parser("robots", help="MPC against CTC on n-joint robots (two-link, UR5) at their own limits",
@@ -341,7 +353,8 @@ def _fronts(args, argv) -> int:
     from .fronts import run_fronts
 
     t0 = time.perf_counter()
-    frame = run_fronts(args.out, controllers=args.controllers, seeds=args.seeds, pop_size=args.pop_size,
+    frame = run_fronts(args.out, controllers=args.controllers, variants=args.variants, u_max=args.u_max,
+                       seeds=args.seeds, pop_size=args.pop_size,
                        n_gen=args.n_gen, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
                        argv=_command(argv))
     print(f"fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
@@ -377,14 +390,14 @@ def _robots(args, argv) -> int:
 
 
 def _fair(args, argv) -> int:
-    from .fair import FAIR_PROTOCOL, run_fair
+    from .fair import run_fair
 
     if args.orientation != "plain":
         raise ValueError("--orientation does not apply to --space fair (its boxes are log10 boxes)")
-    protocol = FAIR_PROTOCOL if args.seed is None else FAIR_PROTOCOL.replace(root_seed=args.seed)
     t0 = time.perf_counter()
     runs = run_fair(args.out, optimizers=args.optimizers, controllers=args.controllers, objectives=args.objectives,
-                    seeds=args.seeds, protocol=protocol, n_agents=args.n_agents, n_iter=args.n_iter,
+                    seeds=args.seeds, u_max=args.u_max, variants=args.variants, root_seed=args.seed,
+                    n_agents=args.n_agents, n_iter=args.n_iter,
                     budget=args.budget, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
                     progress=not args.no_progress, argv=_command(argv))
     print(f"fair study: {len(runs)} runs in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)

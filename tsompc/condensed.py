@@ -406,16 +406,19 @@ def _start_from(H, g, umax, guess, has_guess, x, state, idx, rhs, L, y):
 
 @numba.njit(cache=True)
 def _solve_agent(p, x, r, q, rw, Ts, method, umax, max_iter, warm, has_warm, plan, ws_A, ws_B, ws_G,
-                 ws_QG, ws_H, ws_g, ws_x, ws_s, ws_idx, ws_rhs, ws_L, ws_y, ws_guess, ws_bidx):
-    """One MPC solve: model, condensing, QP. Writes the plan (n,); returns (status, iterations)."""
+                 ws_QG, ws_H, ws_g, ws_x, ws_s, ws_idx, ws_rhs, ws_L, ws_y, ws_guess, ws_bidx, shift):
+    """One MPC solve: model, condensing, QP. Writes the plan (n,); returns (status, iterations).
+
+    ``Ts`` is the prediction step; a warm start is the previous plan shifted by ``shift`` entries
+    (2: one move, when the prediction step is the sample; 0 for a coarser grid)."""
     n = ws_g.shape[0]
     _discrete_model(p, x, Ts, method, ws_A, ws_B)
     _condense(ws_A, ws_B, x, r, q, rw, ws_G, ws_QG, ws_H, ws_g)
     if has_warm:
-        for i in range(n - 2):
-            ws_guess[i] = warm[i + 2]
-        ws_guess[n - 2] = warm[n - 2]
-        ws_guess[n - 1] = warm[n - 1]
+        for i in range(n - shift):
+            ws_guess[i] = warm[i + shift]
+        for i in range(n - shift, n):
+            ws_guess[i] = warm[i]
     start = _start_from(ws_H, ws_g, umax, ws_guess, has_warm, ws_x, ws_s, ws_idx, ws_rhs, ws_L, ws_y)
     if start == 0:
         return _NOT_PD, 0
@@ -437,7 +440,7 @@ def _workspace(Hp):
 
 
 @numba.njit(cache=True)
-def _solve_batch(params, x, r, Q, R, Ts, method, umax, max_iter, warm, has_warm, plans, status, iters):
+def _solve_batch(params, x, r, Q, R, Ts, method, umax, max_iter, warm, has_warm, plans, status, iters, shift):
     """Solve the MPC problem of every agent; ``warm``/``plans`` (P, n), ``has_warm`` (P,)."""
     P = x.shape[0]
     Hp = r.shape[0] - 1
@@ -446,15 +449,16 @@ def _solve_batch(params, x, r, Q, R, Ts, method, umax, max_iter, warm, has_warm,
     for k in range(P):
         pk = params[0] if shared else params[k]
         s, it = _solve_agent(pk, x[k], r, Q[k], R[k], Ts, method, umax, max_iter, warm[k], has_warm[k],
-                             plans[k], A, B, G, QG, H, g, xs, st, idx, rhs, L, y, guess, bidx)
+                             plans[k], A, B, G, QG, H, g, xs, st, idx, rhs, L, y, guess, bidx, shift)
         status[k] = s
         iters[k] = it
 
 
 @numba.njit(cache=True)
 def _simulate(mparams, pparams, Rref, x0, Q, R, Ts, method, umax, max_iter, use_warm, nan_on_failure, rtol,
-              atol, max_substeps, euler, K, bounds, X, U, diverged_at, failed_at, status_out):
-    """The closed loop of :func:`tsompc.closed_loop.simulate`, compiled (same divergence rules).
+              atol, max_substeps, euler, K, bounds, X, U, diverged_at, failed_at, status_out, m):
+    """The closed loop of :func:`tsompc.closed_loop.simulate`, compiled (same divergence rules); the
+    prediction grid is every ``m``-th sample (``Rref`` holds ``K + m Hp + 1`` samples).
 
     Returns ``(accepted plant substeps, total QP iterations)``; ``status_out`` (P,) receives
     the first failing solver status of each agent (0 if none); a loop whose solve fails is
@@ -463,8 +467,10 @@ def _simulate(mparams, pparams, Rref, x0, Q, R, Ts, method, umax, max_iter, use_
     False the loop stops at the first failure and the caller raises.
     """
     P = x0.shape[0]
-    Hp = Rref.shape[0] - K - 1
+    Hp = (Rref.shape[0] - K - 1) // m
     n = 2 * Hp
+    Tp = m * Ts
+    shift = 2 if m == 1 else 0
     A, B, G, QG, H, g, xs, st, idx, rhs, L, y, guess, bidx = _workspace(Hp)
     x = x0.copy()
     nxt = np.empty_like(x)
@@ -483,11 +489,11 @@ def _simulate(mparams, pparams, Rref, x0, Q, R, Ts, method, umax, max_iter, use_
         diverged_at[p] = -1
         failed_at[p] = -1
     for k in range(K):
-        r = Rref[k:k + Hp + 1]
+        r = Rref[k:k + m * Hp + 1:m]
         for p in range(P):
             pk = mparams[0] if mshared else mparams[p]
-            s, it = _solve_agent(pk, x[p], r, Q[p], R[p], Ts, method, umax, max_iter, plans[p], warm[p],
-                                 plans[p], A, B, G, QG, H, g, xs, st, idx, rhs, L, y, guess, bidx)
+            s, it = _solve_agent(pk, x[p], r, Q[p], R[p], Tp, method, umax, max_iter, plans[p], warm[p],
+                                 plans[p], A, B, G, QG, H, g, xs, st, idx, rhs, L, y, guess, bidx, shift)
             total_it += it
             warm[p] = use_warm and s == _OK
             if s != _OK:
@@ -578,21 +584,33 @@ class CondensedMPC:
         return NaN torques for that agent, which :func:`tsompc.closed_loop.simulate`
         reports as a failed loop, ``Response.failed`` (for optimizers that must survive
         any candidate).
+    prediction_step : int, optional
+        ``m``: the prediction model steps ``m Ts`` (Eq 3 discretised at ``m Ts``, each move held over
+        ``m`` samples, the reference read every ``m``-th sample), so that ``horizon`` moves plan
+        ``m Ts Hp`` seconds ahead at the cost of ``Hp``; the first move is applied for one sample and
+        the problem solved again at every sample (uniform move blocking). Default 1: Eq 4-6 as
+        printed. An integer in ``[1, 1000]``; warm starts keep the previous plan unshifted when ``m > 1``.
 
     Attributes
     ----------
     n_agents, preview : int
-        Population size and ``horizon`` (closed-loop protocol).
+        Population size and ``m * horizon`` (closed-loop protocol).
     n_solves, n_iterations : int
         QPs solved and active-set iterations used so far.
     """
 
     def __init__(self, Q, R, arm: TwoLinkArm | Sequence[TwoLinkArm] = TwoLinkArm(), horizon: int = 10,
                  Ts: float = 0.01, u_max: float = 500.0, discretization: str = "zoh",
-                 max_iter: int = _MAX_ITER, warm_start: bool = True, on_failure: str = "raise"):
+                 max_iter: int = _MAX_ITER, warm_start: bool = True, on_failure: str = "raise",
+                 prediction_step: int = 1):
         (self.Q, self.R, self.arms, self.horizon, self.Ts, self.u_max, self.discretization,
          self.n_agents) = mpc_design(Q, R, arm, horizon, Ts, u_max, discretization)
-        self.preview = self.horizon
+        self.prediction_step = positive_int("prediction_step", prediction_step)
+        if self.prediction_step > 1000:
+            raise ValueError(f"prediction_step must be an integer in [1, 1000]; got {prediction_step!r}")
+        self.preview = self.horizon * self.prediction_step
+        self._Tp = self.Ts * self.prediction_step
+        self._shift = 2 if self.prediction_step == 1 else 0
         self.max_iter = positive_int("max_iter", max_iter)
         if on_failure not in ("raise", "nan"):
             raise ValueError(f"on_failure must be 'raise' or 'nan'; got {on_failure!r}")
@@ -614,8 +632,9 @@ class CondensedMPC:
         plans = np.empty((self.n_agents, 2 * self.horizon))
         status = np.empty(self.n_agents, np.int64)
         iters = np.empty(self.n_agents, np.int64)
-        _solve_batch(self._params, x, r, self.Q, self.R, self.Ts, self._method, self.u_max, self.max_iter,
-                     warm, has_warm, plans, status, iters)
+        r = np.ascontiguousarray(r[::self.prediction_step])
+        _solve_batch(self._params, x, r, self.Q, self.R, self._Tp, self._method, self.u_max, self.max_iter,
+                     warm, has_warm, plans, status, iters, self._shift)
         self.n_solves += self.n_agents
         self.n_iterations += int(iters.sum())
         failed = status != _OK
@@ -630,13 +649,13 @@ class CondensedMPC:
 
         Parameters and errors as :meth:`tsompc.mpc.CvxpyMPC.plan`.
         """
-        x, r = check_window(x, r, self.n_agents, self.horizon)
+        x, r = check_window(x, r, self.n_agents, self.preview)
         plans = self._solve(x, r, self._plans, np.zeros(self.n_agents, dtype=np.bool_))
         return plans.reshape(self.n_agents, self.horizon, 2)
 
     def control(self, x, r, a=None) -> np.ndarray:
         """First moves ``u(k)`` (P, 2) (closed-loop protocol; ``a`` is unused)."""
-        x, r = check_window(x, r, self.n_agents, self.horizon)
+        x, r = check_window(x, r, self.n_agents, self.preview)
         plans = self._solve(x, r, self._plans, self._has_warm if self.warm_start else
                             np.zeros(self.n_agents, dtype=np.bool_))
         ok = np.all(np.isfinite(plans), axis=1)
@@ -650,7 +669,7 @@ class CondensedMPC:
         params = np.broadcast_to(self._params, (self.n_agents, 4))
         Ad, Bd = np.empty((self.n_agents, 4, 4)), np.empty((self.n_agents, 4, 2))
         for p in range(self.n_agents):
-            _discrete_model(params[p], x[p], self.Ts, self._method, Ad[p], Bd[p])
+            _discrete_model(params[p], x[p], self._Tp, self._method, Ad[p], Bd[p])
         return Ad, Bd
 
     def simulate(self, plant: Plant, reference: Trajectory, duration: float = 2.0, x0=None,
@@ -685,8 +704,8 @@ class CondensedMPC:
         if abs(plant.Ts - self.Ts) > 1e-15 * self.Ts:
             raise ValueError(f"plant.Ts = {plant.Ts} differs from the controller's Ts = {self.Ts}")
         Ts = self.Ts
-        K = loop_samples(duration, Ts, P, self.horizon)
-        Rref, _ = reference.sample(Ts, K + self.horizon + 1)
+        K = loop_samples(duration, Ts, P, self.preview)
+        Rref, _ = reference.sample(Ts, K + self.preview + 1)
         x = np.zeros((P, 4)) if x0 is None else as_batch("x0", x0, 4)
         x = np.ascontiguousarray(np.broadcast_to(x, (P, 4)), dtype=float)
         pparams = np.ascontiguousarray(np.array([a.params for a in plant.arms]))
@@ -698,7 +717,7 @@ class CondensedMPC:
         substeps, iters = _simulate(self._params, pparams, Rref, x, self.Q, self.R, Ts, self._method, self.u_max,
                                     self.max_iter, self.warm_start, self.on_failure == "nan", plant.rtol, plant.atol,
                                     plant.max_substeps, plant.integrator == "euler", K, bounds, X, U, diverged_at,
-                                    failed_at, status)
+                                    failed_at, status, self.prediction_step)
         plant.n_substeps += int(substeps)
         self.n_iterations += int(iters)
         if self.on_failure == "raise" and np.any(status != _OK):

@@ -15,6 +15,12 @@ The paper prints its CTC gains as ``kp ~ 10, kd ~ 40`` (Table 1).  Read as print
 swapped, ``s^2 + 11 s + 50`` has damping ~0.8, i.e. the ~1.9 % overshoot and
 0.5 s settling time Table 1 reports.  :func:`table1_gains` makes the reading explicit;
 the chapter "Measuring a response" tests both.
+
+The family a control engineer builds at a torque limit (``saturation``, ``bandwidth``): per-joint
+clipping (``"clip"``, the plain CTC), the direction-preserving scaling of the feedback torque
+(``"scale"``, :func:`scaled_torque`), and the two-degree-of-freedom CTC, a critically damped
+reference prefilter (:class:`Prefilter`) whose rate and acceleration are fed forward, with either
+saturation.
 """
 
 from __future__ import annotations
@@ -29,13 +35,22 @@ from ._validation import bounded_positive, positive_int, positive_scalar
 from .arm import TORQUE_LIMIT, TwoLinkArm, dynamics_terms
 from .paper import PAPER_TABLE1_CTC
 
-__all__ = ["ComputedTorque", "table1_gains", "error_law", "PAPER_TABLE1_CTC", "GAIN_READINGS", "ERROR_LAWS"]
+__all__ = ["ComputedTorque", "Prefilter", "scaled_torque", "feedback_scale", "table1_gains", "error_law",
+           "PAPER_TABLE1_CTC", "GAIN_READINGS", "ERROR_LAWS", "SATURATIONS", "BANDWIDTH_LIMIT"]
 
 #: Sampled forms of the error law accepted by :func:`error_law`.
 ERROR_LAWS = ("continuous", "zoh", "euler")
 
 #: Readings of Table 1's gain names accepted by :func:`table1_gains`.
 GAIN_READINGS = ("as-printed", "swapped")
+
+#: How a torque-limited CTC saturates: ``"clip"`` each joint's torque on its own (bends the commanded
+#: acceleration's direction), ``"scale"`` the feedback part by one factor so that the torque fits the
+#: limits, keeping the direction (:func:`scaled_torque`), then clip what is left.
+SATURATIONS = ("clip", "scale")
+
+#: Largest prefilter bandwidth in rad/s accepted by :class:`Prefilter` (far above 1 / Ts).
+BANDWIDTH_LIMIT = 1e6
 
 
 
@@ -49,6 +64,109 @@ def _ctc_batch(p, kp, kd, x, r, a, out):
         d11, d12, d22, c11, c12, c21 = dynamics_terms(p, q2, w1, w2)
         out[i, 0] = d11 * v1 + d12 * v2 + c11 * w1 + c12 * w2
         out[i, 1] = d12 * v1 + d22 * v2 + c21 * w1
+
+
+@numba.njit(cache=True)
+def feedback_scale(u0, w, umax):
+    """The largest ``alpha`` in [0, 1] with ``|u0_j + alpha w_j| <= umax_j`` for every joint (0 when
+    ``u0`` alone leaves the box in the direction ``w`` pushes; NaN in, NaN out)."""
+    alpha = 1.0
+    for j in range(u0.shape[0]):
+        if not (np.isfinite(u0[j]) and np.isfinite(w[j])):
+            return np.nan
+        if w[j] > 0.0:
+            lim = (umax[j] - u0[j]) / w[j]
+        elif w[j] < 0.0:
+            lim = (-umax[j] - u0[j]) / w[j]
+        else:
+            continue
+        if lim < alpha:
+            alpha = lim
+    return max(alpha, 0.0)
+
+
+@numba.njit(cache=True)
+def _ctc_scaled_batch(p, kp, kd, x, r, a, umax, out):
+    """Direction-preserving saturation: per row of ``x`` (n, 4), reference ``r`` (n, 4) and its
+    acceleration ``a`` (n, 2), ``u = clip(u0 + alpha D v_fb)`` with ``u0 = D a + C qd`` and ``alpha``
+    of :func:`feedback_scale`."""
+    u0 = np.empty(2)
+    w = np.empty(2)
+    for i in range(x.shape[0]):
+        q1, q2, w1, w2 = x[i, 0], x[i, 1], x[i, 2], x[i, 3]
+        f1 = kd[i, 0] * (r[i, 2] - w1) + kp[i, 0] * (r[i, 0] - q1)
+        f2 = kd[i, 1] * (r[i, 3] - w2) + kp[i, 1] * (r[i, 1] - q2)
+        d11, d12, d22, c11, c12, c21 = dynamics_terms(p, q2, w1, w2)
+        u0[0] = d11 * a[i, 0] + d12 * a[i, 1] + c11 * w1 + c12 * w2
+        u0[1] = d12 * a[i, 0] + d22 * a[i, 1] + c21 * w1
+        w[0] = d11 * f1 + d12 * f2
+        w[1] = d12 * f1 + d22 * f2
+        alpha = feedback_scale(u0, w, umax)
+        for j in range(2):
+            s = u0[j] + alpha * w[j]
+            out[i, j] = min(umax[j], max(-umax[j], s)) if np.isfinite(s) else s
+
+
+def scaled_torque(u0, w, u_max) -> np.ndarray:
+    """The direction-preserving saturation of a computed torque, in NumPy (the compiled kernels'
+    definition and their test oracle).
+
+    ``u0`` (P, n) the terms that are not feedback (``D a_r + C qd``, and ``g`` for a robot), ``w``
+    (P, n) the feedback torque ``D v_fb``, ``u_max`` (n,) or scalar: returns
+    ``clip(u0 + alpha w, -u_max, u_max)`` with ``alpha`` the largest number in [0, 1] for which
+    ``u0 + alpha w`` fits the limits (0 when ``u0`` alone does not fit in the direction ``w`` pushes).
+    Where ``u0`` fits, the result is ``u0 + alpha w``: the commanded acceleration keeps the direction of
+    the feedback's, and the decoupling of computed torque survives the saturation.
+    """
+    u0, w = np.atleast_2d(np.asarray(u0, dtype=float)), np.atleast_2d(np.asarray(w, dtype=float))
+    umax = np.broadcast_to(np.asarray(u_max, dtype=float), u0.shape[1:])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lim = np.where(w > 0, (umax - u0) / w, np.where(w < 0, (-umax - u0) / w, np.inf))
+    alpha = np.clip(np.minimum(lim.min(axis=1), 1.0), 0.0, None)
+    return np.clip(u0 + alpha[:, None] * w, -umax, umax)
+
+
+class Prefilter:
+    """The reference prefilter of a two-degree-of-freedom CTC: a critically damped second-order filter
+    ``y'' = w^2 (q_r - y) - 2 w y'`` of the reference position per joint, one bandwidth ``w`` (rad/s)
+    per design, discretised exactly with ``q_r`` held over each sample (exact for a step).
+
+    ``reset()`` forgets the state; the first ``output(x, q_r)`` starts the filter at the measured
+    joint positions and rates; each call returns ``(y, y', a)`` at the current sample (P, n each)
+    and advances the filter by one sample. ``a = (y'(k + 1) - y'(k)) / Ts`` is the filter's mean
+    acceleration over the sample, the one a torque held over the sample (ZOH) can produce: it tends
+    to the instantaneous ``y''`` as ``w Ts -> 0``, and a filter much faster than the sample passes
+    the step within one sample with no acceleration to feed forward (the CTC tracks the step itself
+    from the next sample on), where the instantaneous ``y'' = w^2 e`` would demand an unbounded torque.
+    """
+
+    def __init__(self, bandwidth, n_agents: int, n_joints: int, Ts: float):
+        w = np.asarray(bandwidth, dtype=float)
+        if w.ndim > 1 or (w.ndim == 1 and w.size not in (1, n_agents)) or not np.all(np.isfinite(w)) \
+                or np.any(w <= 0.0) or np.any(w > BANDWIDTH_LIMIT):
+            raise ValueError(f"bandwidth must be a number or {n_agents} numbers in (0, {BANDWIDTH_LIMIT:g}] rad/s; "
+                             f"got {np.asarray(bandwidth).tolist()!r}")
+        self.bandwidth = np.ascontiguousarray(np.broadcast_to(w.reshape(-1), (n_agents,)))[:, None]
+        self.bandwidth.flags.writeable = False
+        self.Ts = positive_scalar("Ts", Ts)
+        self.n_joints = n_joints
+        self.reset()
+
+    def reset(self) -> None:
+        self._y = None
+        self._yd = None
+
+    def output(self, x, target):
+        n = self.n_joints
+        if self._y is None:
+            self._y, self._yd = x[:, :n].copy(), x[:, n:].copy()
+        w, h = self.bandwidth, self.Ts
+        e, ed = self._y - target, self._yd
+        y, yd = self._y, self._yd
+        c, decay = ed + w * e, np.exp(-w * h)
+        self._y = target + (e + c * h) * decay
+        self._yd = (ed - w * c * h) * decay
+        return y, yd, (self._yd - yd) / h
 
 
 def _gains(name: str, value) -> np.ndarray:
@@ -84,10 +202,24 @@ class ComputedTorque:
         optimizer's search box may end, so it is accepted (the loop then never
         settles and its FoD is inf) rather than stopping a tuning run.
     u_max : float, optional
-        Torque limit in N m: every torque is clipped to ``[-u_max, u_max]`` per joint, the
-        actuator of the MPC (500 N m, §4.1), in ``(0, TORQUE_LIMIT]`` (1e9 N m). Default None:
-        unbounded, as the paper's CTC (its tuned designs stay within 13 N m on the step,
-        chapter "Tuning the controllers").
+        Torque limit in N m per joint, the actuator of the MPC (500 N m, §4.1), in
+        ``(0, TORQUE_LIMIT]`` (1e9 N m). Default None: unbounded, as the paper's CTC (its tuned designs
+        stay within 13 N m on the step, chapter "Tuning the controllers").
+    saturation : {"clip", "scale"}, optional
+        How the limit is met (:data:`SATURATIONS`). ``"clip"`` (default): every joint's torque clipped
+        on its own, which bends the commanded acceleration's direction. ``"scale"``: the
+        feedback torque ``D v_fb`` (``v_fb = kd (qd_r - qd) + kp (q_r - q)``) is scaled by the largest
+        factor in [0, 1] for which ``D a_r + C qd + alpha D v_fb`` fits the limits, the terms that are
+        not feedback kept, then what is left clipped (:func:`scaled_torque`): the standard remedy that
+        keeps the decoupling computed torque exists for. The two agree wherever nothing saturates.
+    bandwidth : float or array_like (P,), optional
+        A two-degree-of-freedom CTC: the law tracks the output ``y`` of a critically damped
+        second-order prefilter of the reference position (:class:`Prefilter`, bandwidth in rad/s per
+        design, in ``(0, 1e6]``), with the filter's rate and acceleration fed forward in place of the
+        reference's. Default None: no prefilter (the law tracks the reference itself).
+    Ts : float, optional
+        Sample time of the prefilter in s (default 0.01, §4.1); with a prefilter the closed loop
+        checks it against the plant's.
 
     Attributes
     ----------
@@ -102,21 +234,29 @@ class ComputedTorque:
     ValueError
         If ``model_arm`` is not a TwoLinkArm, or a gain is negative, non-finite or of
         the wrong shape, or ``kp`` and ``kd`` hold different numbers of designs, or
-        ``u_max`` is not a finite number in ``(0, 1e9]`` N m.
+        ``u_max`` is not a finite number in ``(0, 1e9]`` N m, or ``saturation`` is not one of
+        :data:`SATURATIONS`, or ``bandwidth`` is not one or ``P`` numbers in ``(0, 1e6]``.
 
     Examples
     --------
     >>> ctc = ComputedTorque(TwoLinkArm(), kp=[50.0, 50.0], kd=[11.0, 11.0])
     >>> ctc.control(np.zeros((1, 4)), np.array([[1.0, 1.0, 0.0, 0.0]]), np.zeros(2)).round(2)
     array([[12.8,  3.2]])
+    >>> strong = ComputedTorque(TwoLinkArm(), kp=[1e4, 1e4], kd=[200.0, 200.0], u_max=5.0, saturation="scale")
+    >>> strong.control(np.zeros((1, 4)), np.array([[1.0, 0.5, 0.0, 0.0]]), np.zeros(2)).round(3)
+    array([[5.   , 1.207]])
     """
 
     preview = 0
 
-    def __init__(self, model_arm: TwoLinkArm, kp, kd, u_max: float | None = None):
+    def __init__(self, model_arm: TwoLinkArm, kp, kd, u_max: float | None = None, saturation: str = "clip",
+                 bandwidth=None, Ts: float = 0.01):
         if not isinstance(model_arm, TwoLinkArm):
             raise ValueError(f"model_arm must be a TwoLinkArm; got {type(model_arm).__name__}")
         self.u_max = None if u_max is None else bounded_positive("u_max", u_max, TORQUE_LIMIT, "N m")
+        if saturation not in SATURATIONS:
+            raise ValueError(f"saturation must be one of {SATURATIONS}; got {saturation!r}")
+        self.saturation = saturation
         kp = _gains("kp", kp)
         kd = _gains("kd", kd)
         try:
@@ -132,6 +272,15 @@ class ComputedTorque:
         self.kd.flags.writeable = False
         self.n_agents = shape[0]
         self._p = model_arm.params
+        self.prefilter = None if bandwidth is None else Prefilter(bandwidth, self.n_agents, 2, Ts)
+        #: The prefilter's sample time (None without one: the law itself is static)
+        self.Ts = None if self.prefilter is None else self.prefilter.Ts
+        self._umax = np.full(2, np.inf if self.u_max is None else self.u_max)
+
+    def reset(self) -> None:
+        """Forget the prefilter's state (the closed loop calls this first); nothing else is kept."""
+        if self.prefilter is not None:
+            self.prefilter.reset()
 
     @property
     def natural_frequency(self) -> np.ndarray:
@@ -175,14 +324,28 @@ class ComputedTorque:
         if r0.shape != (4,) or a.shape != (2,):
             raise ValueError(f"r must have shape (n, 4) and a shape (2,); got {r.shape} and {a.shape}")
         out = np.empty((self.n_agents, 2))
-        _ctc_batch(self._p, self.kp, self.kd, x, r0, a, out)
-        if self.u_max is not None:
-            np.clip(out, -self.u_max, self.u_max, out=out)     # NaN (a diverged state) stays NaN
+        if self.prefilter is None and self.saturation == "clip":
+            _ctc_batch(self._p, self.kp, self.kd, x, r0, a, out)
+            if self.u_max is not None:
+                np.clip(out, -self.u_max, self.u_max, out=out)     # NaN (a diverged state) stays NaN
+            return out
+        P = self.n_agents
+        if self.prefilter is None:
+            ref, acc = np.broadcast_to(r0, (P, 4)), np.broadcast_to(a, (P, 2))
+        else:
+            y, yd, acc = self.prefilter.output(x, r0[:2])
+            ref = np.concatenate([y, yd], axis=1)
+        limits = self._umax if self.saturation == "scale" else np.full(2, np.inf)
+        _ctc_scaled_batch(self._p, self.kp, self.kd, x, np.ascontiguousarray(ref), np.ascontiguousarray(acc),
+                          limits, out)
+        if self.saturation == "clip" and self.u_max is not None:
+            np.clip(out, -self.u_max, self.u_max, out=out)
         return out
 
     def __repr__(self) -> str:
-        limit = "" if self.u_max is None else f", u_max={self.u_max:g}"
-        return f"ComputedTorque(n_agents={self.n_agents}, model_arm={self.model_arm!r}{limit})"
+        limit = "" if self.u_max is None else f", u_max={self.u_max:g}, saturation={self.saturation!r}"
+        pre = "" if self.prefilter is None else ", prefilter"
+        return f"ComputedTorque(n_agents={self.n_agents}, model_arm={self.model_arm!r}{limit}{pre})"
 
 
 def table1_gains(printed: str | Mapping[str, float], *, reading: str) -> tuple[np.ndarray, np.ndarray]:

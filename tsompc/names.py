@@ -13,6 +13,8 @@ STUDY_CONTROLLERS = ("ctc", "mpc")
 ORIENTATIONS = ("plain", "mirrored", "log")
 #: The tuning objectives of the fair study (:mod:`tsompc.fair`): Eq 9 as printed, and Eq 10's ITAE.
 FAIR_OBJECTIVES = ("fod", "itae")
+#: The variants of each family in the fair study and the authority sweep (:data:`tsompc.fair.VARIANTS`)
+FAIR_VARIANTS = {"ctc": ("clip", "scale", "2dof"), "mpc": ("hp10", "covering")}
 #: joblib backends of the long commands (:mod:`tsompc.runner`).
 BACKENDS = ("loky", "threading", "dask")
 #: The robots of the robot study (:mod:`tsompc.robots.study`); seeds hold their positions: append only.

@@ -52,7 +52,7 @@ from ._validation import positive_int, positive_scalar
 from .arm import TwoLinkArm
 from .closed_loop import Response, simulate
 from .condensed import CondensedMPC
-from .ctc import GAIN_READINGS, ComputedTorque, table1_gains
+from .ctc import GAIN_READINGS, SATURATIONS, ComputedTorque, table1_gains
 from .lpv import DISCRETIZATIONS
 from .metrics import ETA, ITSE_READINGS, OVERSHOOT_UNITS, INTEGRATION_RULES, StepMetrics, fod, step_metrics
 from .metrics import SETTLING_CONVENTIONS
@@ -210,6 +210,14 @@ class Protocol:
         step). The fair comparison (:mod:`tsompc.fair`) sets it to ``u_max``, the MPC's bound.
         Left out of :meth:`to_dict` (and so of :func:`config_id`) when None, so that the
         paper's protocol keeps its identity.
+    ctc_saturation : {"clip", "scale"}
+        How the CTC meets ``ctc_u_max`` (:data:`tsompc.ctc.SATURATIONS`): "clip" per joint (default,
+        left out of :meth:`to_dict` as the paper's), or "scale", the direction-preserving scaling of
+        the feedback torque.
+    prediction_step : int
+        The MPC's prediction step in samples (:class:`~tsompc.condensed.CondensedMPC`'s
+        ``prediction_step``): 1 (default, §4.1, left out of :meth:`to_dict`), or ``m > 1`` so that the
+        ``horizon`` moves plan ``m Ts horizon`` seconds ahead.
     """
 
     Ts: float = 0.01
@@ -242,6 +250,8 @@ class Protocol:
                                                    for k, v in PAPER_FOURIER.items()}, hash=False)
     robustness_error: float = 0.5
     ctc_u_max: float | None = None
+    ctc_saturation: str = "clip"
+    prediction_step: int = 1
 
     def __post_init__(self):
         s = object.__setattr__
@@ -253,7 +263,7 @@ class Protocol:
         if self.transient >= self.trajectory_duration:
             raise ValueError(f"transient must be shorter than trajectory_duration = {self.trajectory_duration}; "
                              f"got {self.transient}")
-        for name, minimum in (("horizon", 1), ("n_agents", 2), ("n_iter", 1), ("trials", 1)):
+        for name, minimum in (("horizon", 1), ("n_agents", 2), ("n_iter", 1), ("trials", 1), ("prediction_step", 1)):
             s(self, name, positive_int(name, getattr(self, name), minimum=minimum))
         if self.root_seed is None or isinstance(self.root_seed, bool) or not isinstance(self.root_seed, (int, np.integer)) \
                 or self.root_seed < 0:
@@ -265,7 +275,7 @@ class Protocol:
                    "weight_reading": WEIGHT_READINGS, "gain_reading": GAIN_READINGS,
                    "settling_convention": SETTLING_CONVENTIONS, "overshoot_unit": OVERSHOOT_UNITS,
                    "fod_links": FOD_LINKS, "index_rule": INTEGRATION_RULES, "index_combine": ("sum", "mean"),
-                   "itse": ITSE_READINGS}
+                   "itse": ITSE_READINGS, "ctc_saturation": SATURATIONS}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}; got {getattr(self, name)!r}")
@@ -311,6 +321,9 @@ class Protocol:
         out["ctc_bounds"] = [list(b) for b in self.ctc_bounds]
         if out["ctc_u_max"] is None:
             del out["ctc_u_max"]
+        for name, default in (("ctc_saturation", "clip"), ("prediction_step", 1)):
+            if out[name] == default:
+                del out[name]
         return out
 
     # -- factories --------------------------------------------------------------------------
@@ -327,13 +340,17 @@ class Protocol:
         P = _params("params", params)
         Q, R = paper_weights(P[:, 0], P[:, 1], P[:, 2], P[:, 3], reading=self.weight_reading)
         return CondensedMPC(Q, R, arm=TwoLinkArm() if arm is None else arm, horizon=self.horizon, Ts=self.Ts,
-                            u_max=self.u_max, discretization=self.discretization, on_failure="nan")
+                            u_max=self.u_max, discretization=self.discretization, on_failure="nan",
+                            prediction_step=self.prediction_step)
 
-    def ctc(self, params, arm=None) -> ComputedTorque:
-        """The computed-torque controller for ``params`` (m, 4) = ``(kp1, kd1, kp2, kd2)``."""
+    def ctc(self, params, arm=None, bandwidth=None) -> ComputedTorque:
+        """The computed-torque controller for ``params`` (m, 4) = ``(kp1, kd1, kp2, kd2)``, at
+        ``ctc_u_max`` with ``ctc_saturation``; ``bandwidth`` (m,) rad/s adds the reference prefilter
+        of a two-degree-of-freedom CTC (:class:`~tsompc.ctc.Prefilter`)."""
         P = _params("params", params)
         return ComputedTorque(TwoLinkArm() if arm is None else arm, kp=P[:, [0, 2]], kd=P[:, [1, 3]],
-                              u_max=self.ctc_u_max)
+                              u_max=self.ctc_u_max, saturation=self.ctc_saturation, bandwidth=bandwidth,
+                              Ts=self.Ts)
 
     def controller(self, kind: str, params, arm=None):
         """The controller of ``kind`` (``"mpc"`` or ``"ctc"``) for ``params`` (m, 4): :meth:`mpc` or :meth:`ctc`.

@@ -6,7 +6,10 @@
 ``u = clip(M(q) (qdd_r + kd (qd_r - qd) + kp (q_r - q)) + C(q, qd) qd + g(q), -u_max, u_max)``
 per joint, with M, C and g of the controller's model robot from the compiled fast path
 (:mod:`tsompc.robots.fast`) and ``u_max`` the robot's effort limits (the MPC's box).  The
-law of :class:`tsompc.ctc.ComputedTorque` with the gravity term added.
+law of :class:`tsompc.ctc.ComputedTorque` with the gravity term added, and its two saturations
+(``saturation="clip"`` per joint, or ``"scale"``: the feedback torque ``M v_fb`` scaled by the
+largest factor in [0, 1] for which ``M qdd_r + C qd + g + alpha M v_fb`` fits the limits, gravity
+and the other terms that are not feedback kept outside the scaled part; :func:`tsompc.ctc.scaled_torque`).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..ctc import SATURATIONS, feedback_scale
 from .fast import _terms, workspace
 from .model import Robot
 from .mpc import torque_limits
@@ -37,6 +41,35 @@ def _ctc_batch(dyn, grav, kp, kd, x, r, a, umax, use_gravity, out):
             s = g[j] if use_gravity else 0.0
             for k in range(n):
                 s += M[j, k] * v[k] + C[j, k] * x[i, n + k]
+            out[i, j] = min(umax[j], max(-umax[j], s)) if np.isfinite(s) else s
+
+
+@numba.njit(cache=True)
+def _ctc_scaled_batch(dyn, grav, kp, kd, x, r, a, umax, use_gravity, out):
+    """The direction-preserving saturation: ``clip(u0 + alpha M v_fb)``, ``u0 = M a + C qd (+ g)``."""
+    n = dyn.shape[0]
+    ws = workspace(n)
+    M = np.empty((n, n))
+    C = np.empty((n, n))
+    g = np.empty(n)
+    f = np.empty(n)
+    u0 = np.empty(n)
+    w = np.empty(n)
+    for i in range(x.shape[0]):
+        _terms(dyn, grav, x[i, :n], x[i, n:], M, C, g, ws)
+        for j in range(n):
+            f[j] = kd[i, j] * (r[n + j] - x[i, n + j]) + kp[i, j] * (r[j] - x[i, j])
+        for j in range(n):
+            s = g[j] if use_gravity else 0.0
+            t = 0.0
+            for k in range(n):
+                s += M[j, k] * a[k] + C[j, k] * x[i, n + k]
+                t += M[j, k] * f[k]
+            u0[j] = s
+            w[j] = t
+        alpha = feedback_scale(u0, w, umax)
+        for j in range(n):
+            s = u0[j] + alpha * w[j]
             out[i, j] = min(umax[j], max(-umax[j], s)) if np.isfinite(s) else s
 
 
@@ -66,13 +99,19 @@ class RobotCTC:
         Per-joint torque bound in N m (default the robot's effort limits).
     gravity_compensation : bool, optional
         Add ``g(q)`` (default True; False gives the law of :mod:`tsompc.ctc`, blind to gravity).
+    saturation : {"clip", "scale"}, optional
+        Per-joint clipping (default) or the direction-preserving scaling of the feedback torque
+        (:data:`tsompc.ctc.SATURATIONS`).
     """
 
     preview = 0
 
-    def __init__(self, robot: Robot, kp, kd, u_max=None, gravity_compensation: bool = True):
+    def __init__(self, robot: Robot, kp, kd, u_max=None, gravity_compensation: bool = True, saturation: str = "clip"):
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be a tsompc.robots.Robot; got {type(robot).__name__}")
+        if saturation not in SATURATIONS:
+            raise ValueError(f"saturation must be one of {SATURATIONS}; got {saturation!r}")
+        self.saturation = saturation
         n = robot.dof
         kp, kd = _gains("kp", kp, n), _gains("kd", kd, n)
         try:
@@ -102,9 +141,10 @@ class RobotCTC:
         if r0.shape != (2 * n,) or a.shape != (n,):
             raise ValueError(f"r must have shape (k, {2 * n}) and a shape ({n},); got {r.shape} and {a.shape}")
         out = np.empty((self.n_agents, n))
-        _ctc_batch(self.robot.dyn, self.robot.grav, self.kp, self.kd, x, r0, a, self.u_max,
-                   self.gravity_compensation, out)
+        kernel = _ctc_batch if self.saturation == "clip" else _ctc_scaled_batch
+        kernel(self.robot.dyn, self.robot.grav, self.kp, self.kd, x, r0, a, self.u_max, self.gravity_compensation, out)
         return out
 
     def __repr__(self) -> str:
-        return f"RobotCTC(n_agents={self.n_agents}, robot={self.robot.name!r}, u_max={self.u_max.tolist()})"
+        return (f"RobotCTC(n_agents={self.n_agents}, robot={self.robot.name!r}, u_max={self.u_max.tolist()}, "
+                f"saturation={self.saturation!r})")
