@@ -58,6 +58,8 @@ def robots_compiled():
             mpc.simulate(plant, ref, duration=0.03)
             simulate(mpc, plant, ref, duration=0.02, x0=rob.x0)
             simulate(RobotCTC(rob, kp=[10.0, 10.0], kd=[5.0, 5.0]), plant, ref, duration=0.02, x0=rob.x0)
+            simulate(RobotCTC(rob, kp=[10.0, 10.0], kd=[5.0, 5.0], saturation="scale"), plant, ref, duration=0.02,
+                     x0=rob.x0)
             robot_model_matrices(rob, rob.x0)
             from tsompc.robots import fast
             from tsompc.robots import study

@@ -208,3 +208,44 @@ def test_bad_inputs_name_the_parameter():
         simulate(RobotCTC(rob, kp=np.ones(3), kd=np.ones(3)), object(), robot_step(rob))
     with pytest.raises(ValueError, match="same number of joints"):
         RobotPlant([robot("ur5-3"), robot("ur5-6")])
+
+
+@pytest.mark.parametrize("name", ["two-link-vertical", "ur5-6"])
+def test_the_scaled_robot_ctc_keeps_gravity_outside_and_the_feedback_direction(name):
+    from tsompc.ctc import scaled_torque
+    from tsompc.robots import fast as F
+
+    rob = robot(name)
+    n = rob.dof
+    rng = np.random.default_rng(3)
+    q, qd = rob.q0 + rng.uniform(-0.3, 0.3, (40, n)), rng.uniform(-0.5, 0.5, (40, n))
+    x = np.hstack([q, qd])
+    r = np.r_[rob.q0 + 1.0, np.zeros(n)]
+    kp, kd = np.full((40, n), 1e4), np.full((40, n), 100.0)
+    kp[:5], kd[:5] = 1e-3, 1e-3                                          # five loops that do not saturate
+    scaled = RobotCTC(rob, kp, kd, saturation="scale").control(x, r[None], np.zeros(n))
+    clipped = RobotCTC(rob, kp, kd).control(x, r[None], np.zeros(n))
+    assert np.all(np.abs(scaled) <= rob.u_max * (1 + 1e-12))
+    np.testing.assert_allclose(scaled[:5], clipped[:5], rtol=1e-12, atol=1e-12)    # nothing saturates: equal
+    for i in range(40):
+        M, C, g = F.terms(rob, q[i], qd[i])
+        u0 = C @ qd[i] + g                                                 # gravity kept outside the scaled part
+        w = M @ (kd[i] * (r[n:] - qd[i]) + kp[i] * (r[:n] - q[i]))
+        expected = scaled_torque(u0[None], w[None], rob.u_max)[0]
+        np.testing.assert_allclose(scaled[i], expected, rtol=1e-9, atol=1e-9 * rob.u_max.max())
+        if i >= 5 and np.all(np.abs(u0) < rob.u_max):                      # saturates: parallel to M v_fb
+            d = scaled[i] - u0
+            cos = d @ w / np.linalg.norm(d) / np.linalg.norm(w)
+            assert cos == pytest.approx(1.0, abs=1e-9)
+    with pytest.raises(ValueError, match="saturation must be one of"):
+        RobotCTC(rob, kp[:1], kd[:1], saturation="cut")
+
+
+def test_robot_variant_seeds_keep_the_plain_ctcs():
+    from tsompc.robots import study as S
+
+    assert S.robot_seed(2022, "two-link", "tso", "ctc", 3) == S.robot_seed(2022, "two-link", "tso", "ctc", 3, "clip")
+    s = np.random.SeedSequence(2022, spawn_key=(0, 0, 3, 5, 0, 1)).generate_state(1, np.uint32)[0]
+    assert S.robot_seed(2022, "two-link", "tso", "ctc", 3, "scale") == int(s)
+    with pytest.raises(ValueError, match="variant must be one of hp10"):
+        S.robot_seed(2022, "two-link", "tso", "mpc", 3, "scale")

@@ -260,6 +260,9 @@ def _parser() -> argparse.ArgumentParser:
                     metavar="NAME", help="distinct names among the study's optimizers (default tso cmaes random)")
     ro.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
                     metavar="NAME", help="ctc, mpc or both (default both)")
+    ro.add_argument("--variants", nargs="+", default=None, choices=("clip", "scale", "hp10"), metavar="NAME",
+                    help="the tuning study's variants (default clip and hp10): the CTC with per-joint clipping "
+                         "(clip) or the direction-preserving scaling of its feedback torque (scale); the MPC (hp10)")
     ro.add_argument("--seeds", type=int, default=None, help="replicates per cell (default 10), or NSGA-II runs per "
                                                             "robot and controller with --fronts (default 3)")
     ro.add_argument("--budget", type=int, default=None, help="evaluations per run, at most n_agents x n_iter "
@@ -384,7 +387,7 @@ def _robots(args, argv) -> int:
         print(f"robot fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
         return 0
     frame = run_robots(args.out, optimizers=args.optimizers, seeds=10 if args.seeds is None else args.seeds,
-                       n_agents=args.n_agents, n_iter=args.n_iter, budget=args.budget, **common)
+                       variants=args.variants, n_agents=args.n_agents, n_iter=args.n_iter, budget=args.budget, **common)
     print(f"robot study: {len(frame)} runs in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 

@@ -39,7 +39,7 @@ from .trajectories import step
 
 __all__ = ["OBJECTIVES", "C_LOW", "C_TOL", "FRONTS_FILE", "FRONT_COLUMNS", "HV_REFERENCE", "front_seed",
            "settles_at", "c_min", "front_objectives", "run_front", "run_fronts", "load_fronts", "hypervolumes",
-           "hv_reference", "hypervolume_sweep", "coverage", "effort_at"]
+           "hv_reference", "hypervolume_sweep", "coverage", "effort_at", "best_front_variants", "front_verdict"]
 
 #: The four objectives of a front, all minimised.
 OBJECTIVES = ("fod", "u_peak", "u_l2", "c_min")
@@ -347,3 +347,35 @@ def effort_at(fronts: pd.DataFrame, fod_levels) -> pd.DataFrame:
                          "u_l2": ok["u_l2"].min() if len(ok) else np.nan,
                          "c_min": ok["c_min"].min() if len(ok) else np.nan})
     return pd.DataFrame(rows)
+
+
+def best_front_variants(fronts: pd.DataFrame, u_max: float) -> dict:
+    """Per family, the variant whose fronts at ``u_max`` have the largest median hypervolume at the
+    reference of :func:`hv_reference` (ties to the first of :data:`tsompc.fair.VARIANTS`)."""
+    sel = fronts[np.isclose(fronts["u_max"], _level(u_max))]
+    out = {}
+    for c in STUDY_CONTROLLERS:
+        hv = hypervolumes(sel[sel["controller"] == c])
+        if hv.empty:
+            continue
+        med = hv.groupby("variant")["hypervolume"].median()
+        out[c] = max(med.index, key=lambda v: (med[v], -VARIANTS[c].index(v)))
+    return out
+
+
+def front_verdict(fronts: pd.DataFrame, u_max: float, fod_references=(0.05, 0.1, 0.2, 1.0), alpha: float = 0.05) -> dict:
+    """The MPC's best fronts against the CTC's best at ``u_max`` (:func:`best_front_variants`): the
+    hypervolume comparison over the FoD references, with and without c_min (:func:`hypervolume_sweep`),
+    ``answer`` "MPC" / "CTC" when that family's hypervolume is significantly larger (Mann-Whitney p <=
+    ``alpha``) at every reference, "tie" when at none, "depends on the reference" otherwise, the
+    references each family wins, and the reference-free coverage over four and over three objectives."""
+    best = best_front_variants(fronts, u_max)
+    a, b = ("mpc", best["mpc"]), ("ctc", best["ctc"])
+    sweep = hypervolume_sweep(fronts, a, b, u_max, fod_references)
+    sig = sweep["p"] <= alpha
+    mpc, ctc = sig & (sweep["a12_a_larger"] > 0.5), sig & (sweep["a12_a_larger"] < 0.5)
+    answer = "MPC" if mpc.all() else "CTC" if ctc.all() else "tie" if not sig.any() else "depends on the reference"
+    wins = {k: [(r["objectives"], r["fod_reference"]) for _, r in sweep[m].iterrows()] for k, m in (("mpc", mpc), ("ctc", ctc))}
+    return {"u_max": _level(u_max), "mpc": best["mpc"], "ctc": best["ctc"], "answer": answer, "wins": wins,
+            "sweep": sweep, "coverage": coverage(fronts, a, b, u_max),
+            "coverage_3": coverage(fronts, a, b, u_max, ("fod", "u_peak", "u_l2"))}

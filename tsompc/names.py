@@ -19,3 +19,6 @@ FAIR_VARIANTS = {"ctc": ("clip", "scale", "2dof"), "mpc": ("hp10", "covering")}
 BACKENDS = ("loky", "threading", "dask")
 #: The robots of the robot study (:mod:`tsompc.robots.study`); seeds hold their positions: append only.
 ROBOT_NAMES = ("two-link", "two-link-vertical", "ur5-3", "ur5-6")
+#: Reader-facing names of the optimizers.
+OPTIMIZER_NAMES = {"tso": "TSO", "gwo": "GWO", "hho": "HHO", "mo": "MO", "sbo": "SBO", "random": "random search",
+                   "de": "DE", "cmaes": "CMA-ES"}

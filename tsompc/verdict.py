@@ -153,14 +153,11 @@ def _facts(data: str) -> dict:
         f[f"factorial_{key}"] = dict(counts)
         f[f"factorial_{key}_better"] = table.loc[(table["a12_mpc_beats_ctc"] > 0.5) & table["significant"],
                                                  "optimizer"].tolist()
-    runs = fair.load_fair(data / "fair_study.csv")
-    f["fair"] = {k: dict(fair.controller_effect(runs, k)[1]) for k in fair.OBJECTIVES}
-    energy = runs[runs["success"]].groupby(["objective", "controller"])["u_l2"].median()
-    f["fair_energy_ratio"] = {k: float(energy[(k, "mpc")] / energy[(k, "ctc")]) for k in fair.OBJECTIVES}
-    fod_mpc = runs[(runs["objective"] == "fod") & (runs["controller"] == "mpc")]["fod"]
-    f["fair_mpc_negative"], f["fair_mpc_runs"] = int((fod_mpc < 0).sum()), int(fod_mpc.size)
-    hv = fronts.hypervolumes(fronts.load_fronts(data / "fronts.csv")).groupby("controller")["hypervolume"].median()
-    f["hv"] = {c: float(hv[c]) for c in ("ctc", "mpc")}
+    from . import authority
+
+    every = fair.load_fair(data / "fair_study.csv")
+    f["fair"] = authority.answer_facts(every, fronts.load_fronts(data / "fronts.csv"))
+    f["fair_sentence"] = authority.answer_sentence(f["fair"])
     from .robots import study as robot_study
 
     f["robots"] = robot_study.verdict_facts(robot_study.load_robots(data / robot_study.ROBOTS_FILE),
@@ -308,22 +305,13 @@ def beyond(data=DATA) -> dict:
     """One quotable sentence per "beyond the paper" question, keyed by the chapter's MyST label."""
     f = facts(data)
     pb, lb = f["factorial_paper_box"], f["factorial_log_box"]
-    fa, e = f["fair"], f["fair_energy_ratio"]
     return {
         "factorial": (
             f"Is it the optimizer or the controller, under the paper's unequal conditions? In the paper's search "
             f"box the MPC is significantly better than the CTC with {pb['mpc_better']} of {pb['n']} optimizers "
             f"({', '.join(o.upper() for o in f['factorial_paper_box_better'])}) and worse with {pb['mpc_worse']}; "
             f"searched on a log scale it is better with {lb['mpc_better']} of {lb['n']}: the box, not TSO, decides."),
-        "chapter-fair": (
-            f"Is the MPC better at the same 500 N m actuator, in boxes that bind neither? It tunes to a better "
-            f"objective with {fa['fod']['mpc_better']} of {fa['fod']['n']} optimizers under Eq 9 and "
-            f"{fa['itae']['mpc_better']} of {fa['itae']['n']} under the ITAE (under Eq 9 its lead is partly the FoD's "
-            f"artefact: {f['fair_mpc_negative']} of its {f['fair_mpc_runs']} runs end at a negative FoD, deadbeat "
-            f"responses dated as settled before they rise; the ITAE has no such term), but at {e['fod']:.1f} and "
-            f"{e['itae']:.1f} times the CTC's median energy, and on the four-objective fronts (FoD, peak torque, "
-            f"energy, robustness) the CTC covers more (hypervolume {f['hv']['ctc']:.2f} against "
-            f"{f['hv']['mpc']:.2f}): neither dominates."),
+        "chapter-fair": "Is the MPC better at the same actuator, in boxes that bind neither? " + f["fair_sentence"],
         "chapter-robots": robots_sentence(f["robots"]),
         "chapter-nmpc": (
             f"What would the nonlinear MPC that §1 calls too costly cost? IPOPT takes {f['nmpc_ratio']:.0f} times "

@@ -72,7 +72,7 @@ from ..study import _choice
 
 __all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "PAYLOAD_FRACTIONS", "TRANSIENT",
            "TRACK_DURATION", "MAX_JOINTS", "PHYSICAL_BOUNDS", "ROBOTS_FILE", "PAYLOAD_FILE", "FRONTS_FILE",
-           "ROBOT_COLUMNS", "PAYLOAD_COLUMNS", "FRONT_COLUMNS", "FRONT_OBJECTIVES", "robot_seed", "front_seed",
+           "ROBOT_COLUMNS", "ROBOT_VARIANTS", "best_variant_runs", "PAYLOAD_COLUMNS", "FRONT_COLUMNS", "FRONT_OBJECTIVES", "robot_seed", "front_seed",
            "robot_box", "parameter_names", "stop_bounds", "within_limits", "penalised", "PENALTY", "QD_STOP", "QD_STOP_UNLIMITED", "designs", "controller", "step_response", "evaluate", "objective",
            "track", "payload_scan", "run_one", "run_robots", "load_robots", "load_payload", "box_position",
            "bounds_hit", "run_robot_front", "run_robot_fronts", "load_robot_fronts", "model", "summary",
@@ -110,16 +110,24 @@ _POS = tuple(f"pos{i}" for i in range(1, 2 * MAX_JOINTS + 1))
 _MEASURES = ("fod", "itae", "u_peak", "u_ratio", "u_l2", "qd_ratio", "ts_max", "overshoot_max")
 _TRACK = ("track_rms", "track_max", "track_u_ratio", "track_stopped")
 #: Columns of ``robots.csv``: one tuning run per row.
-ROBOT_COLUMNS = ("robot", "dof", "controller", "optimizer", "replicate", "seed", "budget", "value", "success",
+ROBOT_COLUMNS = ("robot", "dof", "controller", "variant", "optimizer", "replicate", "seed", "budget", "value", "success",
                  "nfev", *_MEASURES, *_TRACK, *_PARAMS, *_Y, *_POS, "bound_hit", "bound_params", "value_full",
                  "nfev_full", "tsompc_version")
 #: Columns of ``robots_payload.csv``: one tuned design at one payload per row.
-PAYLOAD_COLUMNS = ("robot", "controller", "optimizer", "replicate", "fraction", "payload", "fod", "itae",
+PAYLOAD_COLUMNS = ("robot", "controller", "variant", "optimizer", "replicate", "fraction", "payload", "fod", "itae",
                    "u_ratio", "final_error", "settled", "stopped")
 #: Columns of ``robots_fronts.csv``: one non-dominated design per row.
 FRONT_COLUMNS = ("robot", "dof", "controller", "seed", "point", *FRONT_OBJECTIVES, *_PARAMS, *_Y, "pop_size",
                  "n_gen", "n_evals", "tsompc_version")
-_KEY = ["robot", "controller", "optimizer", "replicate"]
+_KEY = ["robot", "controller", "variant", "optimizer", "replicate"]
+#: The variants of the robot study: the CTC with per-joint clipping and with the direction-preserving
+#: scaling of its feedback torque (:class:`~tsompc.robots.RobotCTC`'s ``saturation``); the MPC as is.
+ROBOT_VARIANTS = {"ctc": ("clip", "scale"), "mpc": ("hp10",)}
+
+
+def _robot_variant(kind: str, variant) -> str:
+    names = ROBOT_VARIANTS[_choice("controller", kind, STUDY_CONTROLLERS)]
+    return names[0] if variant is None else _choice("variant", variant, names)
 #: Bounds that stand for weight 0 (as in :data:`tsompc.fair.PHYSICAL_BOUNDS`): the MPC's rate and
 #: input weights at their lower ends.
 PHYSICAL_BOUNDS = {"mpc": {"Qd", *(f"R{j}" for j in range(1, MAX_JOINTS + 1))}, "ctc": set()}
@@ -133,15 +141,17 @@ def model(name: str, payload: float = 0.0):
     return robot_by_name(_choice("robot", name, ROBOT_NAMES), float(payload))
 
 
-def robot_seed(root_seed: int, robot: str, optimizer: str, controller: str, replicate: int) -> int:
-    """The integer seed of one tuning run: ``SeedSequence(root_seed, spawn_key=(i, j, r, 5, k))``."""
+def robot_seed(root_seed: int, robot: str, optimizer: str, controller: str, replicate: int, variant=None) -> int:
+    """The integer seed of one tuning run: ``SeedSequence(root_seed, spawn_key=(i, j, r, 5, k))``, with the
+    variant's index in :data:`ROBOT_VARIANTS` appended when it is not the first."""
     from ..runner import unit_seed
 
     root = positive_int("root_seed", root_seed, minimum=0)
     k = ROBOT_NAMES.index(_choice("robot", robot, ROBOT_NAMES))
     i = STUDY_OPTIMIZERS.index(_choice("optimizer", optimizer, STUDY_OPTIMIZERS))
     j = STUDY_CONTROLLERS.index(_choice("controller", controller, STUDY_CONTROLLERS))
-    return unit_seed(root, (i, j, positive_int("replicate", replicate, minimum=0), _ROBOT_KEY, k))
+    v = ROBOT_VARIANTS[controller].index(_robot_variant(controller, variant))
+    return unit_seed(root, (i, j, positive_int("replicate", replicate, minimum=0), _ROBOT_KEY, k) + ((v,) if v else ()))
 
 
 def front_seed(root_seed: int, robot: str, controller: str, seed: int) -> int:
@@ -189,7 +199,7 @@ def designs(robot: str, controller: str, Y) -> np.ndarray:
     return 10.0 ** np.clip(Y, lb, ub)
 
 
-def controller(robot: str, kind: str, X, payload_model: float = 0.0):
+def controller(robot: str, kind: str, X, payload_model: float = 0.0, variant=None):
     """The controllers (one per row of the physical designs ``X``) on ``robot``'s nominal model, at its
     own torque limits: :class:`~tsompc.robots.RobotMPC` with ``Q = (1,..,1, Qd,..,Qd)``,
     ``R = (R1..Rn)``, or :class:`~tsompc.robots.RobotCTC` with ``kp_j, kd_j``."""
@@ -205,7 +215,7 @@ def controller(robot: str, kind: str, X, payload_model: float = 0.0):
     if kind == "mpc":
         Q = np.hstack([np.ones((len(X), n)), np.repeat(X[:, :1], n, axis=1)])
         return RobotMPC(rb, Q, X[:, 1:], horizon=HORIZON, Ts=TS, on_failure="nan")
-    return RobotCTC(rb, X[:, 0::2], X[:, 1::2])
+    return RobotCTC(rb, X[:, 0::2], X[:, 1::2], saturation=_robot_variant(kind, variant))
 
 
 def stop_bounds(robot: str) -> tuple[float, float]:
@@ -218,11 +228,11 @@ def stop_bounds(robot: str) -> tuple[float, float]:
     return 100.0, float(QD_STOP * qd.max()) if np.all(np.isfinite(qd)) else QD_STOP_UNLIMITED
 
 
-def _run(robot: str, kind: str, X, reference, duration: float, payload: float = 0.0):
+def _run(robot: str, kind: str, X, reference, duration: float, payload: float = 0.0, variant=None):
     from ..closed_loop import simulate
     from .plant import RobotPlant
 
-    ctrl = controller(robot, kind, X)
+    ctrl = controller(robot, kind, X, variant=variant)
     plant = RobotPlant(model(robot, payload), Ts=TS)
     q_bound, qd_bound = stop_bounds(robot)
     if kind == "mpc":
@@ -230,13 +240,13 @@ def _run(robot: str, kind: str, X, reference, duration: float, payload: float = 
     return simulate(ctrl, plant, reference, duration, x0=model(robot).x0, q_bound=q_bound, qd_bound=qd_bound)
 
 
-def step_response(robot: str, kind: str, X, payload: float = 0.0):
+def step_response(robot: str, kind: str, X, payload: float = 0.0, variant=None):
     """The closed-loop step of :data:`DURATION` s of designs ``X`` (a :class:`~tsompc.closed_loop.Response`),
     on the plant with ``payload`` kg at the tool, the controller's model nominal."""
     from .tasks import robot_step
 
     payload = nonnegative_scalar("payload", payload)
-    return _run(robot, kind, X, robot_step(model(robot)), DURATION, payload)
+    return _run(robot, kind, X, robot_step(model(robot)), DURATION, payload, variant)
 
 
 def within_limits(resp, robot: str) -> np.ndarray:
@@ -280,14 +290,14 @@ def _measures(resp, robot: str) -> pd.DataFrame:
     return out
 
 
-def evaluate(robot: str, kind: str, X, payload: float = 0.0) -> pd.DataFrame:
+def evaluate(robot: str, kind: str, X, payload: float = 0.0, variant=None) -> pd.DataFrame:
     """The step's measures of physical designs ``X`` (m, d): ``fod`` (Eq 9; inf for a design whose step
     leaves a joint's position or velocity limits, :func:`within_limits`), ``itae``, ``u_peak`` (N m),
     ``u_ratio`` (largest peak torque / limit over the joints), ``u_l2`` (N^2 m^2 s), ``qd_ratio``
     (largest peak rate / velocity limit; NaN for a robot without them), ``ts_max`` (s) and
     ``overshoot_max`` (% of the step) over the joints. inf for a loop that diverged or whose solver failed
     (``fod`` also for one that does not settle)."""
-    return _measures(step_response(robot, kind, X, payload), robot)
+    return _measures(step_response(robot, kind, X, payload, variant), robot)
 
 
 def penalised(resp, robot: str) -> np.ndarray:
@@ -313,24 +323,24 @@ def penalised(resp, robot: str) -> np.ndarray:
     return np.where(np.isfinite(fod), fod, np.nan_to_num(grade, nan=np.inf, posinf=np.inf))
 
 
-def objective(robot: str, kind: str):
+def objective(robot: str, kind: str, variant=None):
     """The population-vectorised objective ``f(Y (m, d)) -> (m,)`` the optimizers minimise:
     :func:`penalised` on the step (Eq 9's FoD for a design that settles within the limits)."""
     _choice("controller", kind, STUDY_CONTROLLERS)
 
     def f(Y):
-        return penalised(step_response(robot, kind, designs(robot, kind, Y)), robot)
+        return penalised(step_response(robot, kind, designs(robot, kind, Y), variant=variant), robot)
 
     return f
 
 
-def track(robot: str, kind: str, x) -> dict:
+def track(robot: str, kind: str, x, variant=None) -> dict:
     """One design ``x`` (d,) on the robot's Fourier trajectory (:func:`~tsompc.robots.robot_fourier`) for
     :data:`TRACK_DURATION` s from rest at ``q0``: RMS and largest angle error (rad, all joints) after
     :data:`TRANSIENT` s, the largest peak torque / limit, and whether the loop stopped (inf errors)."""
     from .tasks import robot_fourier
 
-    resp = _run(robot, kind, np.asarray(x, float)[None], robot_fourier(model(robot)), TRACK_DURATION)
+    resp = _run(robot, kind, np.asarray(x, float)[None], robot_fourier(model(robot)), TRACK_DURATION, variant=variant)
     stopped = bool(resp.stopped[0])
     if stopped:
         return {"track_rms": np.inf, "track_max": np.inf, "track_u_ratio": np.inf, "track_stopped": True}
@@ -340,7 +350,7 @@ def track(robot: str, kind: str, x) -> dict:
             "track_stopped": False}
 
 
-def payload_scan(robot: str, kind: str, x) -> pd.DataFrame:
+def payload_scan(robot: str, kind: str, x, variant=None) -> pd.DataFrame:
     """One design ``x`` (d,) on the step with ``fraction x rated`` kg at the tool for every fraction of
     :data:`PAYLOAD_FRACTIONS`, the controller's model without payload: fod, itae, u_ratio, the largest
     final angle error over the joints (rad; neither controller integrates, so an unmodelled load leaves
@@ -348,7 +358,7 @@ def payload_scan(robot: str, kind: str, x) -> pd.DataFrame:
     rated = model(robot).rated_payload
     rows = []
     for fr in PAYLOAD_FRACTIONS:
-        resp = step_response(robot, kind, np.asarray(x, float)[None], fr * rated)
+        resp = step_response(robot, kind, np.asarray(x, float)[None], fr * rated, variant)
         m = _measures(resp, robot).iloc[0]
         rows.append({"fraction": fr, "payload": fr * rated, "fod": m["fod"], "itae": m["itae"],
                      "u_ratio": m["u_ratio"], "final_error": float(np.abs(resp.error[0, -1]).max()),
@@ -375,7 +385,7 @@ def _empty_row() -> dict:
     return {c: np.nan for c in (*_MEASURES, *_TRACK, *_PARAMS, *_Y, *_POS)}
 
 
-def run_one(robot: str, optimizer: str, kind: str, replicate: int, *, n_agents: int | None = None,
+def run_one(robot: str, optimizer: str, kind: str, replicate: int, *, variant=None, n_agents: int | None = None,
             n_iter: int | None = None, budget: int | None = None, root_seed: int | None = None,
             measure_design: bool = True) -> tuple[dict, pd.DataFrame]:
     """One tuning run of ``kind`` on ``robot`` by ``optimizer`` from its own seed, cut at ``budget``.
@@ -390,12 +400,14 @@ def run_one(robot: str, optimizer: str, kind: str, replicate: int, *, n_agents: 
     _choice("robot", robot, ROBOT_NAMES)
     _choice("optimizer", optimizer, STUDY_OPTIMIZERS)
     _choice("controller", kind, STUDY_CONTROLLERS)
+    variant = _robot_variant(kind, variant)
     n_agents, n_iter, budget = run_budget(FAIR_PROTOCOL, n_agents, n_iter, budget)
-    seed = robot_seed(FAIR_PROTOCOL.root_seed if root_seed is None else root_seed, robot, optimizer, kind, replicate)
+    seed = robot_seed(FAIR_PROTOCOL.root_seed if root_seed is None else root_seed, robot, optimizer, kind, replicate,
+                      variant)
     lb, ub = _bounds(robot, kind)
     opt = make_optimizer(optimizer, lb, ub, n_agents=n_agents, n_iter=n_iter, seed=seed)
-    res, Y, v, i, best = recorded_run(opt, objective(robot, kind), budget, optimizer)
-    row = {"robot": robot, "dof": model(robot).dof, "controller": kind, "optimizer": optimizer,
+    res, Y, v, i, best = recorded_run(opt, objective(robot, kind, variant), budget, optimizer)
+    row = {"robot": robot, "dof": model(robot).dof, "controller": kind, "variant": variant, "optimizer": optimizer,
            "replicate": int(replicate), "seed": seed, "budget": budget, "value": best,
            "success": bool(best < PENALTY), "nfev": int(min(budget, v.size)), **_empty_row(),
            "bound_hit": False, "bound_params": "", "value_full": float(res.f), "nfev_full": int(res.n_evals),
@@ -411,9 +423,10 @@ def run_one(robot: str, optimizer: str, kind: str, replicate: int, *, n_agents: 
     hits = bounds_hit(robot, kind, box_position(robot, kind, y))[0]
     row.update({"bound_hit": bool(hits), "bound_params": " ".join(f"{n}:{side}" for n, side, _ in hits)})
     if measure_design:
-        row.update(evaluate(robot, kind, x[None]).iloc[0].to_dict())
-        row.update(track(robot, kind, x))
-        scan = payload_scan(robot, kind, x).assign(robot=robot, controller=kind, optimizer=optimizer,
+        row.update(evaluate(robot, kind, x[None], variant=variant).iloc[0].to_dict())
+        row.update(track(robot, kind, x, variant))
+        scan = payload_scan(robot, kind, x, variant).assign(robot=robot, controller=kind, variant=variant,
+                                                            optimizer=optimizer,
                                                    replicate=int(replicate))[list(PAYLOAD_COLUMNS)]
     return row, scan
 
@@ -426,7 +439,7 @@ def load_robots(path) -> pd.DataFrame:
     from ..runner import read_csv
 
     df = read_csv(path, ROBOT_COLUMNS, complete=(*_KEY, "seed", "budget", "tsompc_version"), what="robot-study",
-                  dtype={"bound_params": str}, keep_default_na=True)
+                  dtype={"bound_params": str, "variant": str}, keep_default_na=True)
     df["bound_params"] = df["bound_params"].fillna("")
     for c in ("bound_hit", "success"):
         df[c] = df[c].astype(bool)
@@ -438,16 +451,18 @@ def load_payload(path) -> pd.DataFrame:
     """A ``robots_payload.csv``; ValueError naming the file when it is bad."""
     from ..runner import read_csv
 
-    df = read_csv(path, PAYLOAD_COLUMNS, complete=(*_KEY, "fraction", "payload"), what="robot payload scan")
+    df = read_csv(path, PAYLOAD_COLUMNS, complete=(*_KEY, "fraction", "payload"), what="robot payload scan",
+                  dtype={"variant": str})
     for c in ("settled", "stopped"):
         df[c] = df[c].astype(bool)
     return df[list(PAYLOAD_COLUMNS)]
 
 
 def _order(runs: pd.DataFrame, extra=()) -> pd.DataFrame:
+    vorder = {v: i for c in STUDY_CONTROLLERS for i, v in enumerate(ROBOT_VARIANTS[c])}
     runs = runs.assign(_r=runs["robot"].map(ROBOT_NAMES.index), _c=runs["controller"].map(STUDY_CONTROLLERS.index),
-                       _p=runs["optimizer"].map(STUDY_OPTIMIZERS.index))
-    return runs.sort_values(["_r", "_c", "_p", "replicate", *extra]).drop(columns=["_r", "_c", "_p"])
+                       _v=runs["variant"].map(vorder), _p=runs["optimizer"].map(STUDY_OPTIMIZERS.index))
+    return runs.sort_values(["_r", "_c", "_v", "_p", "replicate", *extra]).drop(columns=["_r", "_c", "_v", "_p"])
 
 
 def robots_store(out):
@@ -466,8 +481,8 @@ def _split(result) -> dict:
     return {"runs": pd.DataFrame([row], columns=list(ROBOT_COLUMNS)), "payload": scan}
 
 
-def _unit(robot, kind, optimizer, replicate, **kw):
-    return run_one(robot, optimizer, kind, replicate, **kw)
+def _unit(robot, kind, variant, optimizer, replicate, **kw):
+    return run_one(robot, optimizer, kind, replicate, variant=variant, **kw)
 
 
 def _setting(n_agents, n_iter, budget, robots) -> dict:
@@ -478,7 +493,7 @@ def _setting(n_agents, n_iter, budget, robots) -> dict:
 
 
 def run_robots(out, *, robots=ROBOT_NAMES, optimizers=ROBOT_OPTIMIZERS, controllers=STUDY_CONTROLLERS,
-               seeds: int = 10, n_agents: int | None = None, n_iter: int | None = None, budget: int | None = None,
+               variants=None, seeds: int = 10, n_agents: int | None = None, n_iter: int | None = None, budget: int | None = None,
                jobs: int = 1, progress: bool = False, argv=None, backend: str = "loky",
                scheduler: str | None = None) -> pd.DataFrame:
     """Run (or finish) the robot study into ``out``: every missing (robot, controller, optimizer, seed).
@@ -509,13 +524,18 @@ def run_robots(out, *, robots=ROBOT_NAMES, optimizers=ROBOT_OPTIMIZERS, controll
                                                                      "eta", "fod_links", "index_rule")},
                 "plant": "tsompc.robots.RobotPlant (Dormand-Prince, ZOH, rtol = atol = 1e-9)",
                 "mpc": "tsompc.robots.RobotMPC, exact ZOH, gravity feed-forward, Q = (1 x n, Qd x n), R = (R1..Rn)",
-                "ctc": "tsompc.robots.RobotCTC with gravity compensation", "torque_limits": "robot.u_max",
+                "ctc": "tsompc.robots.RobotCTC with gravity compensation; variant clip: per-joint clipping, scale: "
+                       "the direction-preserving scaling of the feedback torque", "torque_limits": "robot.u_max",
                 "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in "
-                             "STUDY_CONTROLLERS, replicate, 5, index in ROBOT_NAMES)).generate_state(1, uint32)[0]",
+                             "STUDY_CONTROLLERS, replicate, 5, index in ROBOT_NAMES) + (v,) if the variant's index v in "
+                             "ROBOT_VARIANTS[controller] > 0).generate_state(1, uint32)[0]",
                 "versions": installed_distributions(), "files": [ROBOTS_FILE, PAYLOAD_FILE]}
 
     order = sorted(robots, key=lambda r: -model(r).dof)
-    keys = [(r, c, o, s) for r in order for c in controllers for o in optimizers for s in range(seeds)]
+    every = [v for c in controllers for v in ROBOT_VARIANTS[c]]
+    variants = _distinct("variants", [ROBOT_VARIANTS[c][0] for c in controllers] if variants is None else variants, every)
+    keys = [(r, c, v, o, s) for r in order for c in controllers for v in ROBOT_VARIANTS[c] if v in variants
+            for o in optimizers for s in range(seeds)]
     fn = functools.partial(_unit, n_agents=n_agents, n_iter=n_iter, budget=budget)
     frames = run_units(store, fn, keys, split=_split, describe=describe, session=_session(argv), jobs=jobs,
                        backend=backend, scheduler=scheduler, progress=progress, desc="robot study")
@@ -652,10 +672,10 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
     from ..stats import inf_quantile
 
     rows = []
-    for (r, c, o), g in _order(runs).groupby(["robot", "controller", "optimizer"], sort=False):
+    for (r, c, v, o), g in _order(runs).groupby(["robot", "controller", "variant", "optimizer"], sort=False):
         fod = _fod_or_inf(g).to_numpy(float)
         ok = g[g["success"]]
-        rows.append({"robot": r, "controller": c, "optimizer": o, "runs": len(g), "feasible": len(ok),
+        rows.append({"robot": r, "controller": c, "variant": v, "optimizer": o, "runs": len(g), "feasible": len(ok),
                      "median fod": inf_quantile(fod, 0.5), "best fod": float(fod.min()),
                      **{f"median {k}": float(ok[k].median()) if len(ok) else np.nan
                         for k in ("u_ratio", "u_l2", "qd_ratio", "ts_max", "track_rms")},
@@ -674,16 +694,36 @@ def chosen_bounds(robot: str, kind: str, bound_params: str) -> list[str]:
     return out
 
 
+def best_variant_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """The runs of each (robot, controller, optimizer)'s best variant: the lowest median FoD (a run without
+    a feasible design counts as inf; ties to the first of :data:`ROBOT_VARIANTS`)."""
+    from ..stats import inf_quantile
+
+    keep = []
+    for (r, c, o), g in runs.groupby(["robot", "controller", "optimizer"], sort=False):
+        med = {v: inf_quantile(_fod_or_inf(g[g["variant"] == v]).to_numpy(float), 0.5) for v in ROBOT_VARIANTS[c]
+               if (g["variant"] == v).any()}
+        best = min(med, key=lambda v: (med[v], ROBOT_VARIANTS[c].index(v)))
+        keep.append(g[g["variant"] == best])
+    return pd.concat(keep) if keep else runs.iloc[:0]
+
+
 def controller_effect(runs: pd.DataFrame, robot: str) -> tuple[pd.DataFrame, dict]:
     """:func:`tsompc.study.controller_effect` on one robot's runs: per optimizer the medians and success
     rates, A12 = P(an MPC run's FoD beats a CTC run's; a run without a feasible design counts as inf),
-    Mann-Whitney with Holm over the optimizers, and the counts (mpc_better, mpc_worse, undecided)."""
+    Mann-Whitney with Holm over the optimizers, and the counts (mpc_better, mpc_worse, undecided). Where
+    the runs hold several variants of a family, each optimizer's best is compared (:func:`best_variant_runs`);
+    ``variant_ctc`` and ``variant_mpc`` name them."""
     from ..study import controller_effect as effect
 
     g = runs[runs["robot"] == _choice("robot", robot, ROBOT_NAMES)]
     if g.empty:
         raise ValueError(f"runs hold no run of {robot}")
-    return effect(g.assign(fod=_fod_or_inf(g)))
+    g = best_variant_runs(g)
+    table, counts = effect(g.assign(fod=_fod_or_inf(g)))
+    chosen = g.groupby(["optimizer", "controller"])["variant"].first()
+    return table.assign(variant_ctc=[chosen[(o, "ctc")] for o in table["optimizer"]],
+                        variant_mpc=[chosen[(o, "mpc")] for o in table["optimizer"]]), counts
 
 
 def payload_summary(payload: pd.DataFrame) -> pd.DataFrame:
@@ -814,15 +854,17 @@ def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
     (lowest median FoD) of each family with its median FoD and median energy, and, with ``rate``, the best
     FoD of the rate-aware sweep that keeps the limits (and that design's energy) against the best FoD of any
     tuned CTC run."""
-    summ = summary(runs).set_index(["robot", "controller", "optimizer"])
+    summ = summary(runs).set_index(["robot", "controller", "variant", "optimizer"])
     out = {}
     for r in _ordered_robots(runs):
-        entry = {"counts": dict(controller_effect(runs, r)[1])}
+        table, counts = controller_effect(runs, r)
+        entry = {"counts": dict(counts), "ctc_variants": sorted(set(table["variant_ctc"]))}
         for c in STUDY_CONTROLLERS:
             g = summ.loc[(r, c)]
-            o = g["median fod"].idxmin()
-            entry[c] = {"optimizer": o, "median_fod": float(g.loc[o, "median fod"]),
-                        "median_u_l2": float(g.loc[o, "median u_l2"]), "median_track_rms": float(g.loc[o, "median track_rms"])}
+            v, o = g["median fod"].idxmin()
+            entry[c] = {"optimizer": o, "variant": v, "median_fod": float(g.loc[(v, o), "median fod"]),
+                        "median_u_l2": float(g.loc[(v, o), "median u_l2"]),
+                        "median_track_rms": float(g.loc[(v, o), "median track_rms"])}
         ctc_runs = runs[(runs["robot"] == r) & (runs["controller"] == "ctc")]
         entry["ctc_always_feasible"] = [o for o in STUDY_OPTIMIZERS if o in set(ctc_runs["optimizer"])
                                         and ctc_runs.loc[ctc_runs["optimizer"] == o, "success"].all()]

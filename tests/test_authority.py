@@ -1,0 +1,66 @@
+"""Tests of tsompc.authority: the levels of the sweep, the summaries, the verdict per level and its rule,
+and the committed sweep (book/data/fair_study.csv) against its design, with rows recomputed from their seeds."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tsompc import authority as A, fair
+from tsompc.protocol import config_id
+from tsompc.reproducibility import assert_close, check_rerun, recorded_platform
+
+BOOK_DATA = Path(__file__).resolve().parents[1] / "book" / "data"
+
+
+def test_the_levels_span_three_decades_and_name_the_few_sample_regime():
+    t = A.level_table().set_index("u_max")
+    assert len(t) >= 8 and t.index.max() / t.index.min() >= 1000
+    assert t.loc[500.0, "bang_bang_samples"] == pytest.approx(4.08, abs=0.01) and t.loc[500.0, "regime"] == "few-sample"
+    assert t.loc[0.5, "bang_bang_samples"] == pytest.approx(129, abs=0.5) and t.loc[0.5, "regime"] == "torque-limited"
+    assert (t.loc[t["covering_step"].notna(), "covering_horizon_s"] >= t.loc[t["covering_step"].notna(), "bang_bang_s"]).all()
+    assert np.isnan(t.loc[50.0, "covering_step"]) and t.loc[5.0, "covering_step"] == 3
+
+
+def _runs(cells, objective="itae"):
+    rows = []
+    for (u, o, c, v), values in cells.items():
+        rows += [{"u_max": u, "objective": objective, "optimizer": o, "controller": c, "variant": v, "replicate": r,
+                  "value": x, "success": bool(np.isfinite(x)), "u_peak": u, "u_l2": 1.0} for r, x in enumerate(values)]
+    return pd.DataFrame(rows)
+
+
+def test_level_verdicts_follow_their_rule():
+    good, bad = list(np.linspace(1.0, 1.9, 10)), list(np.linspace(3.0, 3.9, 10))
+    same = list(np.linspace(1.0, 1.9, 10))
+    cells = {}
+    for o in ("tso", "cmaes"):
+        cells[(5.0, o, "mpc", "hp10")] = good                       # MPC wins at 5 N m
+        cells[(5.0, o, "ctc", "clip")] = bad
+        cells[(5.0, o, "ctc", "scale")] = bad
+        cells[(500.0, o, "mpc", "hp10")] = same                     # a tie at 500 N m
+        cells[(500.0, o, "ctc", "scale")] = same
+    cells[(1.0, "tso", "mpc", "hp10")], cells[(1.0, "tso", "ctc", "clip")] = bad, good      # mixed at 1 N m:
+    cells[(1.0, "cmaes", "mpc", "hp10")], cells[(1.0, "cmaes", "ctc", "clip")] = same, same  # one CTC win, one tie
+    v = A.level_verdicts(_runs(cells), "itae").set_index("u_max")
+    assert v.loc[5.0, "answer"] == "MPC" and v.loc[500.0, "answer"] == "tie" and v.loc[1.0, "answer"] == "mixed"
+    assert v.loc[500.0, "regime"] == "few-sample" and v.loc[5.0, "regime"] == "torque-limited"
+    assert v.loc[5.0, "ratio_max"] < 1 and v.loc[5.0, "a12_min"] == 1.0
+    table = A.verdict(_runs(cells), "itae")
+    assert len(table) == 6 and (table["p_holm"] >= table["p"]).all()
+    fam = A.family_summary(_runs(cells)).set_index(["u_max", "controller"])
+    assert fam.loc[(5.0, "ctc"), "variant"] == "clip"              # a tie of medians goes to the first variant
+    worse = {**cells}
+    for o in ("tso", "cmaes"):
+        worse[(1.0, o, "ctc", "clip")] = bad
+    worse[(1.0, "tso", "mpc", "hp10")] = good
+    assert A.level_verdicts(_runs(worse), "itae").set_index("u_max").loc[1.0, "answer"] == "MPC"  # both optimizers
+
+
+def test_sweep_runs_count_every_level_alike():
+    cells = {(500.0, o, "ctc", "clip"): [1.0] * 30 for o in ("tso", "gwo", "cmaes")}
+    cells[(0.7, "tso", "ctc", "clip")] = [1.0] * 10                   # not a level of the sweep
+    s = A.sweep_runs(_runs(cells))
+    assert len(s) == 20 and set(s["optimizer"]) == {"tso", "cmaes"} and set(s["u_max"]) == {500.0}

@@ -1,0 +1,242 @@
+"""The actuator's authority as an axis: the fair comparison at eight torque limits from 0.5 to 500 N m.
+
+    runs = authority.sweep_runs(fair.load_fair("book/data/fair_study.csv"))
+    levels = authority.level_table()                 # bang-bang time and samples of every level
+    cells = authority.variant_summary(runs)          # median and best objective of every variant
+    verdict = authority.verdict(runs, "itae")        # the best MPC against the best CTC at each level
+
+At 500 N m the paper's arm (0.1 kg masses, ``D11 <= 0.21 kg m^2``) finishes the 1 rad step in about
+four samples of 10 ms: Eq 9's differences there are whole samples, and "is the MPC better at the same
+actuator?" is a question about four numbers. The sweep asks it at every common torque limit of
+:data:`LEVELS` (three decades), both families in every variant of :data:`tsompc.fair.VARIANTS` (the CTC
+with per-joint clipping, with the direction-preserving scaling of its feedback, the 2-DOF CTC; the MPC
+of §4.1 and the MPC whose horizon covers the bang-bang time), each tuned by TSO and CMA-ES
+(:data:`SWEEP_OPTIMIZERS`) with 10 seeds under Eq 9 and the ITAE (:func:`tsompc.fair.run_fair`, the
+same store as the fair study: ``python -m tsompc study --space fair --u-max ...``).
+
+The verdict at a level (:func:`verdict`) compares, per optimizer, the runs of the MPC's best variant
+with those of the CTC's best variant (:func:`tsompc.fair.best_variants`: the lowest median objective)
+by A12 and Mann-Whitney, Holm-corrected over every level and optimizer of the objective. A level is
+won by a family when both optimizers favour it significantly (Holm p <= 0.05), a *tie* when neither
+does, *mixed* otherwise; the ratio of the best variants' medians says by how much. A level where the
+bang-bang step takes fewer than :data:`FEW_SAMPLES` samples is in the *few-sample regime*: there both
+families are close to deadbeat and Eq 9 counts whole samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .fair import (COVERING_HORIZON, FAIR_PROTOCOL, VARIANTS, _level, bang_bang_time, best_variants,
+                   controller_effect, covering_needed, covering_step)
+from .stats import holm, inf_quantile
+
+__all__ = ["LEVELS", "SWEEP_OPTIMIZERS", "SWEEP_SEEDS", "FEW_SAMPLES", "level_table", "sweep_runs",
+           "variant_summary", "family_summary", "verdict", "level_verdicts", "answer_facts", "level_sentence",
+           "answer_sentence"]
+
+#: The common torque limits of the sweep, N m: eight levels over three decades.
+LEVELS = (0.5, 1.0, 2.0, 5.0, 10.0, 50.0, 100.0, 500.0)
+#: The optimizers and seeds of every cell of the sweep.
+SWEEP_OPTIMIZERS = ("tso", "cmaes")
+SWEEP_SEEDS = 10
+#: Short reader-facing names of the variants, for prose.
+SHORT_NAMES = {"clip": "plain", "scale": "scaled", "2dof": "2-DOF", "hp10": "Hp = 10", "covering": "covering"}
+#: Below this many samples of the bang-bang step a level is the few-sample regime.
+FEW_SAMPLES = 10
+
+
+def level_table(levels=LEVELS, protocol=FAIR_PROTOCOL) -> pd.DataFrame:
+    """Per torque limit: the bang-bang time of the step (s), its number of samples, the regime, and the
+    covering MPC's horizon (moves x prediction step, s) where it is run."""
+    rows = []
+    for u in sorted((_level(v) for v in levels), reverse=True):
+        t = bang_bang_time(u)
+        run = covering_needed(u, protocol)
+        m = covering_step(u, protocol)
+        rows.append({"u_max": u, "bang_bang_s": t, "bang_bang_samples": t / protocol.Ts,
+                     "regime": "few-sample" if t / protocol.Ts < FEW_SAMPLES else "torque-limited",
+                     "covering_step": m if run else np.nan,
+                     "covering_horizon_s": COVERING_HORIZON * m * protocol.Ts if run else np.nan})
+    return pd.DataFrame(rows)
+
+
+def sweep_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """The runs of the sweep's design: the levels of :data:`LEVELS`, the optimizers of
+    :data:`SWEEP_OPTIMIZERS` and replicates below :data:`SWEEP_SEEDS` (so that 500 N m, where the fair
+    study holds 30 seeds of eight optimizers, counts as every other level)."""
+    keep = (runs["u_max"].isin(LEVELS) & runs["optimizer"].isin(SWEEP_OPTIMIZERS)
+            & (runs["replicate"] < SWEEP_SEEDS))
+    return runs[keep]
+
+
+def _values(g: pd.DataFrame) -> np.ndarray:
+    return g["value"].fillna(np.inf).to_numpy(float)
+
+
+def variant_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (objective, u_max, controller, variant), both optimizers pooled: runs, settled runs, the median
+    and the best objective tuned (inf the worst), and the medians of the tuned designs' peak torque and
+    energy (settled runs)."""
+    rows = []
+    for (k, u, c, v), g in runs.groupby(["objective", "u_max", "controller", "variant"], sort=True):
+        x = _values(g)
+        ok = g[g["success"]]
+        rows.append({"objective": k, "u_max": float(u), "controller": c, "variant": v, "runs": len(g),
+                     "settled": int(np.isfinite(x).sum()), "median": inf_quantile(x, 0.5), "best": float(np.min(x)),
+                     "u_peak": float(ok["u_peak"].median()) if len(ok) else np.nan,
+                     "u_l2": float(ok["u_l2"].median()) if len(ok) else np.nan})
+    return pd.DataFrame(rows)
+
+
+def family_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (objective, u_max, controller): the family's best variant (the lowest pooled median; ties to
+    the first of :data:`tsompc.fair.VARIANTS`), its median, and the best objective of any of its runs."""
+    cells = variant_summary(runs)
+    rows = []
+    for (k, u, c), g in cells.groupby(["objective", "u_max", "controller"], sort=True):
+        order = g.assign(_i=g["variant"].map(VARIANTS[c].index)).sort_values(["median", "_i"])
+        top = order.iloc[0]
+        rows.append({"objective": k, "u_max": float(u), "controller": c, "variant": top["variant"],
+                     "median": float(top["median"]), "best": float(g["best"].min()),
+                     "u_l2": float(top["u_l2"]), "u_peak": float(top["u_peak"])})
+    return pd.DataFrame(rows)
+
+
+def verdict(runs: pd.DataFrame, objective: str) -> pd.DataFrame:
+    """Per (u_max, optimizer): the best MPC variant against the best CTC variant of that optimizer
+    (:func:`tsompc.fair.controller_effect`), A12 (P(an MPC run beats a CTC run)), the Mann-Whitney p and
+    its Holm adjustment over every level and optimizer of ``objective``, both medians, their ratio (for the
+    ITAE, which is positive) and their difference (for Eq 9's FoD, which can be negative)."""
+    runs = runs[runs["objective"] == objective]
+    frames = []
+    for u in sorted(set(runs["u_max"].astype(float))):
+        table, _ = controller_effect(runs, objective, u)
+        frames.append(table.assign(u_max=u))
+    out = pd.concat(frames, ignore_index=True)
+    out["p_holm"] = holm(out["p"].to_numpy())
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out["ratio_mpc_to_ctc"] = out["median_mpc"] / out["median_ctc"]
+        out["difference"] = out["median_mpc"] - out["median_ctc"]
+    return out[["u_max", "optimizer", "variant_mpc", "variant_ctc", "median_mpc", "median_ctc", "ratio_mpc_to_ctc",
+                "difference",
+                "a12_mpc_beats_ctc", "p", "p_holm"]]
+
+
+def level_verdicts(runs: pd.DataFrame, objective: str, alpha: float = 0.05) -> pd.DataFrame:
+    """Per torque limit, the answer of :func:`verdict`: ``MPC`` or ``CTC`` when every optimizer favours that
+    family significantly (Holm p <= ``alpha``), ``tie`` when none is significant, ``mixed`` otherwise; with
+    the regime of :func:`level_table` and the range of the median ratios over the optimizers."""
+    v = verdict(runs, objective)
+    levels = level_table(sorted(set(v["u_max"]))).set_index("u_max")
+    rows = []
+    for u, g in v.groupby("u_max", sort=True):
+        sig = g["p_holm"] <= alpha
+        mpc = sig & (g["a12_mpc_beats_ctc"] > 0.5)
+        ctc = sig & (g["a12_mpc_beats_ctc"] < 0.5)
+        answer = ("MPC" if mpc.all() else "CTC" if ctc.all() else "tie" if not sig.any() else "mixed")
+        rows.append({"u_max": float(u), "bang_bang_samples": float(levels.loc[u, "bang_bang_samples"]),
+                     "regime": levels.loc[u, "regime"], "answer": answer, "optimizers": len(g),
+                     "mpc_significant": int(mpc.sum()), "ctc_significant": int(ctc.sum()),
+                     "a12_min": float(g["a12_mpc_beats_ctc"].min()), "a12_max": float(g["a12_mpc_beats_ctc"].max()),
+                     "ratio_min": float(g["ratio_mpc_to_ctc"].min()), "ratio_max": float(g["ratio_mpc_to_ctc"].max()),
+                     "difference_min": float(g["difference"].min()), "difference_max": float(g["difference"].max())})
+    return pd.DataFrame(rows)
+
+
+def _levels_text(levels) -> str:
+    levels = sorted(levels, reverse=True)
+    return (", ".join(f"{u:g}" for u in levels[:-1]) + " and " if len(levels) > 1 else "") + f"{levels[-1]:g} N m"
+
+
+def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict:
+    """Every number of the book's answer to "is the MPC better at the same actuator?": at 500 N m the
+    counts against the plain and against the best CTC (eight optimizers), the best CTC's ITAE margin over
+    the MPC per optimizer, the energy ratios of the MPC to the plain and to the scaled CTC; over the sweep
+    the level verdicts under both objectives and the few-sample levels; and, given ``front``, the
+    fronts' verdict at each of their torque limits (:func:`tsompc.fronts.front_verdict`)."""
+    from .fair import FAIR_U_MAX, OBJECTIVES
+
+    at = every[np.isclose(every["u_max"], FAIR_U_MAX)]
+    f: dict = {"u_max": FAIR_U_MAX}
+    f["best"] = {k: dict(controller_effect(at, k)[1]) for k in OBJECTIVES}
+    f["plain"] = {k: dict(controller_effect(at, k, variants={"ctc": "clip"})[1]) for k in OBJECTIVES}
+    table = controller_effect(at, "itae")[0].set_index("optimizer")
+    margin = table["median_ctc"] / table["median_mpc"] - 1.0
+    f["itae_margin"] = (float(margin.min()), float(margin.max()))
+    f["itae_margin_optimizer"] = str(margin.idxmin())
+    f["itae_best_cells"] = {"ctc": float(table["median_ctc"].min()), "mpc": float(table["median_mpc"].min()),
+                            "ctc_optimizer": str(table["median_ctc"].idxmin()),
+                            "ctc_variant": str(table.loc[table["median_ctc"].idxmin(), "variant_ctc"])}
+    energy = at[at["success"]].groupby(["objective", "variant"])["u_l2"].median()
+    f["energy_vs_clip"] = {k: float(energy[(k, "hp10")] / energy[(k, "clip")]) for k in OBJECTIVES}
+    f["energy_vs_scale"] = {k: float(energy[(k, "hp10")] / energy[(k, "scale")]) for k in OBJECTIVES}
+    sweep = sweep_runs(every)
+    f["levels"] = {}
+    for k in OBJECTIVES:
+        lv = level_verdicts(sweep, k)
+        f["levels"][k] = {float(r.u_max): {"answer": r.answer, "ratio": (r.ratio_min, r.ratio_max),
+                                           "difference": (r.difference_min, r.difference_max)}
+                          for r in lv.itertuples(index=False)}
+    table = level_table(sorted(set(sweep["u_max"])))
+    f["few_sample"] = sorted(table.loc[table["regime"] == "few-sample", "u_max"].tolist(), reverse=True)
+    f["samples"] = dict(zip(table["u_max"], table["bang_bang_samples"]))
+    if front is not None:
+        from .fronts import front_verdict
+
+        f["fronts"] = {float(u): {k: v for k, v in front_verdict(front, u).items() if k != "sweep"}
+                       for u in sorted(set(front["u_max"]), reverse=True)}
+    return f
+
+
+def level_sentence(f: dict, objective: str) -> str:
+    """Where each family wins under ``objective``, by how much, and where it is a tie, from :func:`answer_facts`."""
+    levels = f["levels"][objective]
+    parts = []
+    for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"), ("tie", "they tie within the seeds' spread"),
+                        ("mixed", "the two optimizers disagree")):
+        us = [u for u, v in levels.items() if v["answer"] == answer]
+        if not us:
+            continue
+        gap = ""
+        if answer in ("MPC", "CTC") and objective == "itae":
+            lo = min(levels[u]["ratio"][0] for u in us)
+            hi = max(levels[u]["ratio"][1] for u in us)
+            gap = (f" (its median ITAE {100 * (1 - hi):.0f} to {100 * (1 - lo):.0f} % below the best CTC's)" if answer == "MPC"
+                   else f" (the MPC's median ITAE {100 * (lo - 1):.0f} to {100 * (hi - 1):.0f} % above the best CTC's)")
+        parts.append(f"{say} at {_levels_text(us)}{gap}")
+    return "; ".join(parts)
+
+
+def answer_sentence(f: dict) -> str:
+    """The book's answer in a few sentences with their conditions (the fair chapter's and the front page's)."""
+    few = f["few_sample"]
+    from .names import OPTIMIZER_NAMES
+
+    cells = f["itae_best_cells"]
+    close = cells["ctc"] / cells["mpc"] - 1.0
+    ctext = (f"the best CTC cell ({OPTIMIZER_NAMES.get(cells['ctc_optimizer'], cells['ctc_optimizer'])}, "
+             f"{SHORT_NAMES[cells['ctc_variant']]} CTC) has a median ITAE {100 * abs(close):.1f} % "
+             + ("above" if close > 0 else "below") + " the best MPC cell's")
+    out = (f"At the same actuator and against the strongest computed-torque controller each optimizer tuned, the "
+           f"answer depends on the actuator's authority. Under the ITAE, {level_sentence(f, 'itae')}. "
+           f"At 500 N m, where the fastest step takes {f['samples'][500.0]:.0f} samples "
+           f"(the few-sample regime, with {_levels_text([u for u in few if u != 500.0])}"
+           f"), the MPC is significantly better with {f['best']['itae']['mpc_better']} of {f['best']['itae']['n']} "
+           f"optimizers under the ITAE (against the plain CTC with {f['plain']['itae']['mpc_better']} of "
+           f"{f['plain']['itae']['n']}), but {ctext}, and the MPC spends {f['energy_vs_scale']['itae']:.2f} times the scaled CTC's energy "
+           f"(the {f['energy_vs_clip']['itae']:.1f} times of the plain CTC's is the clip's). "
+           f"Under Eq 9, {level_sentence(f, 'fod')}.")
+    if "fronts" in f:
+        bits = []
+        for u, v in f["fronts"].items():
+            c4, c3 = v["coverage"], v["coverage_3"]
+            verdict = {"MPC": "the MPC's at every reference point", "CTC": "the CTC's at every reference point",
+                       "tie": "a tie at every reference point", "depends on the reference": "changes with the reference point"}
+            bits.append(f"at {u:g} N m the hypervolume's verdict {verdict[v['answer']]}, and without one "
+                        f"{100 * c4['a_dominated_by_b']:.0f} % of the MPC's front points are dominated by the CTC's against "
+                        f"{100 * c4['b_dominated_by_a']:.0f} % the other way ({100 * c3['a_dominated_by_b']:.0f} % and "
+                        f"{100 * c3['b_dominated_by_a']:.0f} % without the robustness objective)")
+        out += " On the four-objective fronts " + "; ".join(bits) + "."
+    return out
