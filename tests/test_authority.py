@@ -64,3 +64,15 @@ def test_sweep_runs_count_every_level_alike():
     cells[(0.7, "tso", "ctc", "clip")] = [1.0] * 10                   # not a level of the sweep
     s = A.sweep_runs(_runs(cells))
     assert len(s) == 20 and set(s["optimizer"]) == {"tso", "cmaes"} and set(s["u_max"]) == {500.0}
+
+
+def test_best_cells_compare_each_family_in_its_strongest_tuned_form():
+    good, bad = list(np.linspace(1.0, 1.9, 10)), list(np.linspace(3.0, 3.9, 10))
+    cells = {(5.0, "tso", "mpc", "hp10"): good, (5.0, "cmaes", "mpc", "hp10"): bad,
+             (5.0, "tso", "ctc", "clip"): bad, (5.0, "cmaes", "ctc", "clip"): [x - 1.5 for x in good],
+             (5.0, "cmaes", "ctc", "scale"): [np.inf] * 10}
+    b = A.best_cells(_runs(cells), "itae").iloc[0]
+    assert (b["mpc_optimizer"], b["ctc_optimizer"], b["ctc_variant"]) == ("tso", "cmaes", "clip")
+    assert b["a12_mpc_beats_ctc"] == 0.0 and b["p_holm"] < 0.05
+    v = A.level_verdicts(_runs(cells), "itae").iloc[0]
+    assert v["answer"] == "mixed" and v["best_answer"] == "CTC" and v["best_ctc"] == "cmaes clip"

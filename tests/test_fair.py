@@ -240,43 +240,73 @@ def _book_fair():
     return fair.load_fair(BOOK_DATA / fair.FAIR_FILE), json.loads((BOOK_DATA / fair.FAIR_PROVENANCE).read_text())
 
 
+def _design():
+    from tsompc import authority
+
+    keys = fair.study_keys((fair.FAIR_U_MAX,), seeds=30, variants=["clip", "hp10"])
+    keys += fair.study_keys((fair.FAIR_U_MAX,), seeds=10, variants=["scale", "2dof"])
+    keys += fair.study_keys([u for u in authority.LEVELS if u != fair.FAIR_U_MAX], authority.SWEEP_OPTIMIZERS, seeds=10)
+    return keys
+
+
 def test_book_fair_study_is_complete_saturating_and_not_box_bound():
     runs, record = _book_fair()
-    assert runs.groupby(["objective", "controller", "optimizer"]).size().eq(30).all()
-    assert set(runs["objective"]) == set(fair.OBJECTIVES) and len(runs) == 2 * 2 * 8 * 30
-    assert set(runs["config_id"]) == {config_id(fair.FAIR_PROTOCOL)} and set(runs["budget"]) == {1500}
-    assert record["boxes"] == json.loads(json.dumps(fair.FAIR_BOXES)) and recorded_platform(record)
-    assert all(s == fair.fair_seed(2022, o, c, k, r) for o, c, k, r, s in
-               runs[["optimizer", "controller", "objective", "replicate", "seed"]].itertuples(index=False))
+    keys = _design()
+    stored = set(map(tuple, runs[["u_max", "optimizer", "controller", "variant", "objective", "replicate"]]
+                     .to_numpy(object).tolist()))
+    assert stored == set(keys) and len(runs) == len(keys)
+    at500 = runs[runs["u_max"] == 500.0]
+    assert at500.groupby(["objective", "variant", "optimizer"]).size().to_dict() == {
+        (k, v, o): (30 if v in ("clip", "hp10") else 10) for k in fair.OBJECTIVES for v in ("clip", "scale", "2dof", "hp10")
+        for o in fair.STUDY_OPTIMIZERS}
+    assert set(runs["budget"]) == {1500}
+    ids = {(u, c, v): config_id(fair.level_protocol(u, c, v))
+           for u, c, v in runs[["u_max", "controller", "variant"]].drop_duplicates().itertuples(index=False)}
+    assert all(i == ids[(u, c, v)] for u, c, v, i in runs[["u_max", "controller", "variant", "config_id"]].itertuples(index=False))
+    assert set(runs.loc[(runs["u_max"] == 500.0) & runs["variant"].isin(["clip", "hp10"]), "config_id"]) == {
+        config_id(fair.FAIR_PROTOCOL)}                                   # the first session's protocol
+    assert record["boxes"] == json.loads(json.dumps(fair.FAIR_BOXES))
+    assert all(recorded_platform(record, v) for v in set(runs["tsompc_version"]))      # every session's rows
+    assert all(s == fair.fair_seed(2022, o, c, k, r, v, u) for u, o, c, v, k, r, s in
+               runs[["u_max", "optimizer", "controller", "variant", "objective", "replicate", "seed"]].itertuples(index=False))
     assert not fair.box_bound_cells(runs)["box_bound"].any()
     ok = runs[runs["success"]]
-    for c in ("ctc", "mpc"):                                  # both at the same actuator, and both use it
-        peak = ok.loc[ok["controller"] == c, "u_peak"]
-        assert peak.max() <= 500.0 + 1e-9 and (peak > 499.999).any(), c
+    assert (ok["u_peak"] <= ok["u_max"] * (1 + 1e-12)).all()
+    for v in ("clip", "scale", "2dof", "hp10"):               # at 500 N m every variant uses the whole actuator
+        peak = ok.loc[(ok["variant"] == v) & (ok["u_max"] == 500.0), "u_peak"]
+        assert (peak > 499.999).any(), v
+    mpc = runs[runs["controller"] == "mpc"]
+    assert (mpc["horizon"] == np.where(mpc["variant"] == "hp10", 10, 20)).all()
+    assert all(m == (1 if v == "hp10" else fair.covering_step(u)) for u, v, m in
+               mpc[["u_max", "variant", "prediction_step"]].itertuples(index=False))
 
 
-FAIR_SAMPLE = [("random", "ctc", "fod", 3), ("tso", "mpc", "fod", 0), ("cmaes", "ctc", "itae", 5)]
+FAIR_SAMPLE = [(500.0, "random", "ctc", "clip", "fod", 3), (500.0, "tso", "mpc", "hp10", "fod", 0),
+               (500.0, "cmaes", "ctc", "2dof", "itae", 5), (2.0, "tso", "ctc", "scale", "fod", 4),
+               (10.0, "cmaes", "mpc", "hp10", "itae", 7)]
 
 
 @pytest.mark.recompute
-@pytest.mark.parametrize("optimizer, controller, objective, replicate", FAIR_SAMPLE)
-def test_book_fair_rows_are_reproduced_from_their_seeds(optimizer, controller, objective, replicate):
+@pytest.mark.parametrize("u_max, optimizer, controller, variant, objective, replicate", FAIR_SAMPLE)
+def test_book_fair_rows_are_reproduced_from_their_seeds(u_max, optimizer, controller, variant, objective, replicate):
     """By the contract: the whole row identical on the recorded platform, the tuned value within its
     cell elsewhere; the stored design's metrics replayed within the well-conditioned tolerance."""
     runs, record = _book_fair()
-    stored = runs.set_index(["optimizer", "controller", "objective", "replicate"]).loc[
-        (optimizer, controller, objective, replicate)]
-    row = fair.run_one(optimizer, controller, objective, replicate)
+    key = (u_max, optimizer, controller, variant, objective, replicate)
+    stored = runs.set_index(["u_max", "optimizer", "controller", "variant", "objective", "replicate"]).loc[key]
+    row = fair.run_one(optimizer, controller, objective, replicate, variant=variant, u_max=u_max)
     assert row["seed"] == stored["seed"] and row["budget"] == stored["budget"]
-    cell = runs[(runs["optimizer"] == optimizer) & (runs["controller"] == controller) & (runs["objective"] == objective)]
-    platform = recorded_platform(record)
-    rule = check_rerun(row["value"], stored["value"], cell["value"].fillna(np.inf), platform,
-                       what=f"{optimizer}-{controller}-{objective}-{replicate}")
+    cell = runs[(runs["u_max"] == u_max) & (runs["optimizer"] == optimizer) & (runs["variant"] == variant)
+                & (runs["objective"] == objective)]
+    platform = recorded_platform(record, stored["tsompc_version"])
+    rule = check_rerun(row["value"], stored["value"], cell["value"].fillna(np.inf), platform, what=str(key))
     if rule == "exact":
         for col in ("fod", "itae", "u_peak", "u_l2", "nfev", "value_full", "y1", "y2", "y3"):
             assert row[col] == stored[col] or (np.isnan(row[col]) and np.isnan(stored[col])), col
-    names = ["kp1", "kd1", "kp2", "kd2"] if controller == "ctc" else ["Q1", "Q2", "R1", "R2"]
-    replay = fair.evaluate(controller, stored[names].to_numpy(float)[None]).iloc[0]
+    names = ["kp1", "kd1", "kp2", "kd2"] + (["wf"] if variant == "2dof" else []) if controller == "ctc" \
+        else ["Q1", "Q2", "R1", "R2"]
+    replay = fair.evaluate(controller, stored[names].to_numpy(float)[None],
+                           fair.level_protocol(u_max, controller, variant)).iloc[0]
     for col in ("fod", "itae", "u_peak", "u_l2"):
         assert_close(replay[col], stored[col], what=col)
 
@@ -284,113 +314,69 @@ def test_book_fair_rows_are_reproduced_from_their_seeds(optimizer, controller, o
 def test_book_fronts_are_complete_and_their_points_replay():
     frame = fronts.load_fronts(BOOK_DATA / fronts.FRONTS_FILE)
     record = json.loads((BOOK_DATA / "fronts_provenance.json").read_text())
-    assert frame.groupby("controller")["seed"].nunique().to_dict() == {"ctc": 10, "mpc": 10}
-    assert recorded_platform(record) and set(frame["config_id"]) == {config_id(fair.FAIR_PROTOCOL)}
+    assert frame.groupby(["u_max", "controller", "variant"])["seed"].nunique().to_dict() == {
+        **{(500.0, c, v): 10 for c, v in (("ctc", "clip"), ("ctc", "scale"), ("ctc", "2dof"), ("mpc", "hp10"))},
+        **{(10.0, c, v): 5 for c, v in (("ctc", "clip"), ("ctc", "scale"), ("ctc", "2dof"), ("mpc", "hp10"),
+                                        ("mpc", "covering"))}}
+    assert all(recorded_platform(record, v) for v in set(frame["tsompc_version"]))
+    assert all(i == config_id(fair.level_protocol(u, c, v)) for u, c, v, i in
+               frame[["u_max", "controller", "variant", "config_id"]].itertuples(index=False))
     F = frame[list(fronts.OBJECTIVES)].to_numpy(float)
-    assert np.all(np.isfinite(F)) and (frame["u_peak"] <= 500.0 + 1e-9).all()
-    sample = frame.groupby("controller").head(2)
-    for c, g in sample.groupby("controller"):
-        y = g[[f"y{i}" for i in range(1, 5 if c == "ctc" else 4)]].to_numpy(float)
-        again = fronts.front_objectives(c, y)
+    assert np.all(np.isfinite(F)) and (frame["u_peak"] <= frame["u_max"] * (1 + 1e-12)).all()
+    sample = frame[frame["controller"].isin(["ctc", "mpc"]) & (frame["variant"].isin(["clip", "2dof", "hp10"]))]
+    sample = sample.groupby(["u_max", "variant"]).head(1)
+    for (u, c, v), g in sample.groupby(["u_max", "controller", "variant"]):
+        width = {"ctc": 4, "mpc": 3}[c] + (1 if v == "2dof" else 0)
+        y = g[[f"y{i}" for i in range(1, width + 1)]].to_numpy(float)
+        again = fronts.front_objectives(c, y, fair.level_protocol(u, c, v))
         for col in ("fod", "u_peak", "u_l2"):
-            assert_close(again[col].to_numpy(), g[col].to_numpy(), what=f"{c} {col}")
+            assert_close(again[col].to_numpy(), g[col].to_numpy(), what=f"{u} {v} {col}")
         # c_min is a bisection on a yes/no outcome: a flipped decision at the boundary moves it by one step
         assert np.all(np.abs(again["c_min"].to_numpy() - g["c_min"].to_numpy()) <= fronts.C_TOL)
 
 
+def test_the_fronts_verdict_changes_with_the_reference_at_500_n_m():
+    """The claim of the chapter: no front verdict without naming the reference point."""
+    frame = fronts.load_fronts(BOOK_DATA / fronts.FRONTS_FILE)
+    v = fronts.front_verdict(frame, 500.0)
+    assert v["answer"] == "depends on the reference" and v["wins"]["mpc"] and v["wins"]["ctc"]
+
+
 def test_no_verdict_of_the_book_comes_from_a_box_bound_cell():
-    """Every row of the verdict tables of chapter 17 (one per optimizer and objective) compares two cells
-    that are not box-bound; a synthetic box-bound cell would be caught."""
+    """Every row of the verdict tables of chapter 17 (one per optimizer and objective at 500 N m, and per
+    level and optimizer of the sweep) compares cells that are not box-bound; a synthetic box-bound cell
+    would be caught."""
+    from tsompc import authority
+
     runs, _ = _book_fair()
-    bound = fair.box_bound_cells(runs).set_index(["objective", "controller", "optimizer"])["box_bound"]
+    bound = fair.box_bound_cells(runs).set_index(["u_max", "objective", "controller", "variant", "optimizer"])["box_bound"]
     rows = 0
     for k in fair.OBJECTIVES:
         table, _ = fair.controller_effect(runs, k)
-        for o in table["optimizer"]:
-            assert not bound[(k, "mpc", o)] and not bound[(k, "ctc", o)], (k, o)
+        for o, vc, vm in table[["optimizer", "variant_ctc", "variant_mpc"]].itertuples(index=False):
+            assert not bound[(500.0, k, "mpc", vm, o)] and not bound[(500.0, k, "ctc", vc, o)], (k, o)
             rows += 1
-    assert rows == 16
+        for u, o, vm, vc in authority.verdict(authority.sweep_runs(runs), k)[["u_max", "optimizer", "variant_mpc",
+                                                                               "variant_ctc"]].itertuples(index=False):
+            assert not bound[(u, k, "mpc", vm, o)] and not bound[(u, k, "ctc", vc, o)], (u, k, o)
+            rows += 1
+    assert rows == 2 * 8 + 2 * 2 * len(authority.LEVELS)
     pushed = runs.copy()
-    sel = (pushed["objective"] == "fod") & (pushed["controller"] == "ctc") & (pushed["optimizer"] == "tso")
+    sel = (pushed["u_max"] == 500.0) & (pushed["objective"] == "fod") & (pushed["variant"] == "clip") & (pushed["optimizer"] == "tso")
     pushed.loc[sel, "pos1"] = 1.0                       # kp1 at its (chosen) upper end in every run
-    assert fair.box_bound_cells(pushed).set_index(["objective", "controller", "optimizer"]).loc[
-        ("fod", "ctc", "tso"), "box_bound"]
+    assert fair.box_bound_cells(pushed).set_index(["u_max", "objective", "controller", "variant", "optimizer"]).loc[
+        (500.0, "fod", "ctc", "clip", "tso"), "box_bound"]
 
 
-# --------------------------------------------------------------------------------------
-# the variants and the actuator's authority
-# --------------------------------------------------------------------------------------
-
-def test_the_fair_seeds_of_the_first_variants_at_500_are_those_of_the_fair_study():
-    base = fair.fair_seed(2022, "cmaes", "ctc", "itae", 5)
-    assert fair.fair_seed(2022, "cmaes", "ctc", "itae", 5, "clip", 500.0) == base
-    s = np.random.SeedSequence(2022, spawn_key=(7, 0, 5, 3, 1, 1)).generate_state(1, np.uint32)[0]
-    assert fair.fair_seed(2022, "cmaes", "ctc", "itae", 5, "scale") == int(s)
-    s = np.random.SeedSequence(2022, spawn_key=(7, 1, 5, 3, 1, 1, 5000)).generate_state(1, np.uint32)[0]
-    assert fair.fair_seed(2022, "cmaes", "mpc", "itae", 5, "covering", 5.0) == int(s)
-    every = {fair.fair_seed(2022, "tso", c, "fod", 0, v, u) for c in ("ctc", "mpc") for v in fair.VARIANTS[c]
-             for u in (0.5, 5.0, 500.0)}
-    assert len(every) == 5 * 3
-    with pytest.raises(ValueError, match=r"u_max must be .*\(0, 500\]"):
-        fair.fair_seed(2022, "tso", "ctc", "fod", 0, "clip", 600.0)
-    with pytest.raises(ValueError, match="variant must be one of hp10, covering"):
-        fair.fair_seed(2022, "tso", "mpc", "fod", 0, "clip")
-
-
-def test_bang_bang_time_and_the_covering_horizon():
-    assert fair.bang_bang_time(500.0) == pytest.approx(2 * np.sqrt(0.208 / 500), rel=1e-3)
-    assert fair.bang_bang_time(5.0) == pytest.approx(10 * fair.bang_bang_time(500.0))
-    for u in (0.5, 1.0, 5.0, 10.0):
-        m = fair.covering_step(u)
-        assert m * fair.COVERING_HORIZON * 0.01 >= fair.bang_bang_time(u) > (m - 1) * fair.COVERING_HORIZON * 0.01
-        assert fair.covering_needed(u)
-    assert not fair.covering_needed(50.0) and fair.covering_step(500.0) == 1
-    p = fair.level_protocol(5.0, "mpc", "covering")
-    assert (p.horizon, p.prediction_step, p.u_max, p.ctc_u_max) == (20, 3, 5.0, 5.0)
-    assert fair.level_protocol(500.0, "ctc", "clip") == fair.FAIR_PROTOCOL
-    assert fair.level_protocol(5.0, "ctc", "2dof").ctc_saturation == "scale"
-    assert config_id(fair.level_protocol(500.0, "mpc", "hp10")) == config_id(fair.FAIR_PROTOCOL)
-
-
-def test_study_keys_leave_out_the_covering_mpc_where_it_is_not_needed():
-    keys = fair.study_keys((500.0, 5.0), ("tso",), seeds=1)
-    assert (5.0, "tso", "mpc", "covering", "fod", 0) in keys and (500.0, "tso", "mpc", "covering", "fod", 0) not in keys
-    assert len(keys) == 2 * (3 + 1) + 2 * (3 + 2)
-    assert keys[0][0] == 500.0
-    with pytest.raises(ValueError, match="variant must be one of clip, scale, 2dof, hp10, covering"):
-        fair.study_keys(variants=["pid"])
-
-
-def test_a_two_dof_run_searches_five_coordinates_and_reports_its_bandwidth():
-    row = fair.run_one("random", "ctc", "itae", 0, variant="2dof", u_max=5.0, **TINY)
-    assert row["variant"] == "2dof" and row["u_max"] == 5.0 and np.isfinite(row["wf"]) and np.isfinite(row["pos5"])
-    assert row["u_peak"] <= 5.0 + 1e-12
-    again = fair.evaluate("ctc", [[row["kp1"], row["kd1"], row["kp2"], row["kd2"], row["wf"]]],
-                          fair.level_protocol(5.0, "ctc", "2dof")).iloc[0]
-    assert again["itae"] == row["itae"]
-    assert fair.designs("ctc", [[0, 0, 0, 0, 2.0]])[0, 4] == 100.0
-    assert [n for n, _ in fair.bounds_hit("ctc", [[0.5, 0.5, 0.5, 0.5, 1.0]])[0]] == ["wf"]
-    mpc = fair.run_one("random", "mpc", "itae", 0, variant="covering", u_max=5.0, **TINY)
-    assert (mpc["horizon"], mpc["prediction_step"]) == (20.0, 3.0) and mpc["u_peak"] <= 5.0 + 1e-12
-
-
-def _runs(cells):
-    rows = []
-    for (u, o, c, v), values in cells.items():
-        rows += [{"u_max": u, "objective": "itae", "optimizer": o, "controller": c, "variant": v, "replicate": r,
-                  "value": x} for r, x in enumerate(values)]
-    return pd.DataFrame(rows)
-
-
-def test_the_verdict_is_taken_against_each_optimizers_best_variant():
-    runs = _runs({(5.0, "tso", "ctc", "clip"): [3.0, 3.1, 3.2, 3.3], (5.0, "tso", "ctc", "scale"): [1.0, 1.1, 1.2, 1.3],
-                  (5.0, "tso", "mpc", "hp10"): [2.0, 2.1, 2.2, 2.3], (5.0, "cmaes", "ctc", "clip"): [1.0] * 4,
-                  (5.0, "cmaes", "mpc", "hp10"): [np.inf] * 4, (5.0, "cmaes", "mpc", "covering"): [0.5] * 4})
-    best = fair.best_variants(runs).set_index(["optimizer", "controller"])["variant"]
-    assert best[("tso", "ctc")] == "scale" and best[("cmaes", "mpc")] == "covering"
-    table, counts = fair.controller_effect(runs, "itae", 5.0)
-    t = table.set_index("optimizer")
-    assert t.loc["tso", "a12_mpc_beats_ctc"] == 0.0 and t.loc["tso", "variant_ctc"] == "scale"
-    assert t.loc["cmaes", "a12_mpc_beats_ctc"] == 1.0 and t.loc["cmaes", "variant_mpc"] == "covering"
-    clip_only, _ = fair.controller_effect(runs, "itae", 5.0, variants={"ctc": "clip", "mpc": "hp10"})
-    assert clip_only.set_index("optimizer").loc["tso", "a12_mpc_beats_ctc"] == 1.0
+def test_front_seeds_and_a_tiny_front_of_a_variant_at_a_lower_limit():
+    s = np.random.SeedSequence(2022, spawn_key=(4, 0, 3)).generate_state(1, np.uint32)[0]
+    assert fronts.front_seed(2022, "ctc", 3) == fronts.front_seed(2022, "ctc", 3, "clip", 500.0) == int(s)
+    s = np.random.SeedSequence(2022, spawn_key=(4, 0, 3, 2, 10000)).generate_state(1, np.uint32)[0]
+    assert fronts.front_seed(2022, "ctc", 3, "2dof", 10.0) == int(s)
+    a = fronts.run_front("ctc", 0, variant="2dof", u_max=10.0, pop_size=16, n_gen=3)
+    assert len(a) >= 1
+    assert set(a["variant"]) == {"2dof"} and set(a["u_max"]) == {10.0} and a["wf"].notna().all()
+    assert (a["u_peak"] <= 10.0 + 1e-12).all()
+    assert fronts.hv_reference(500.0) == fronts.HV_REFERENCE
+    assert fronts.hv_reference(5.0)["u_peak"] == 5.0
+    assert fronts.hv_reference(5.0)["u_l2"] == pytest.approx(2e4 * (5 / 500) ** 1.5)

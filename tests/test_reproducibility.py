@@ -75,6 +75,13 @@ def test_recorded_platform_of_sessions():
     assert recorded_platform({"sessions": [{"platform": here}, {"platform": other}]}) is None   # mixed rows
     assert recorded_platform({"platform": here, "sessions": [{"platform": other}]}) is None
     assert recorded_platform({"platform": RECONSTRUCTED, "sessions": [{"platform": here}]}) == RECONSTRUCTED
+    # a study resumed on another machine: each row's version names the commit of the session that made it
+    resumed = {"sessions": [{"platform": here, "git": {"commit": "7ed42ec54730"}},
+                            {"platform": other, "git": {"commit": "d0f0db21ecac"}}]}
+    assert recorded_platform(resumed) is None
+    assert recorded_platform(resumed, "0.1.1.dev168+gd0f0db21e.dirty") == other
+    assert recorded_platform(resumed, "0.1.0") == here                  # no commit named: the first session
+    assert recorded_platform(resumed, "0.1.1.dev9+gabcdef012") is None  # no session of that commit
 
 
 # --------------------------------------------------------------------------------------

@@ -19,8 +19,13 @@ OPTIMIZERS = ("tso", "cmaes", "random")
 SEEDS = 10
 
 
-def _runs():
-    return S.load_robots(BOOK_DATA / S.ROBOTS_FILE), json.loads((BOOK_DATA / "robots_provenance.json").read_text())
+def _runs(plain=True):
+    """The committed runs (by default the study's plain CTC and MPC; ``plain=False`` adds the scaled CTC of the
+    paper's arm) and the provenance."""
+    runs = S.load_robots(BOOK_DATA / S.ROBOTS_FILE)
+    if plain:
+        runs = runs[runs["variant"].isin(["clip", "hp10"])]
+    return runs, json.loads((BOOK_DATA / "robots_provenance.json").read_text())
 
 
 def _params(robot, kind, row):
@@ -32,11 +37,18 @@ def test_the_robot_study_is_complete_and_records_its_setting():
     assert len(runs) == len(ROBOT_NAMES) * 2 * len(OPTIMIZERS) * SEEDS
     assert runs.groupby(["robot", "controller", "optimizer"]).size().eq(SEEDS).all()
     assert set(runs["optimizer"]) == set(OPTIMIZERS) and set(runs["budget"]) == {1500}
-    assert recorded_platform(record) and record["budget"] == 1500 and record["n_agents"] == 30
+    assert record["budget"] == 1500 and record["n_agents"] == 30
+    assert all(recorded_platform(record, v) for v in set(_runs(plain=False)[0]["tsompc_version"]))
     assert record["duration"] == S.DURATION and record["Ts"] == S.TS and record["horizon"] == S.HORIZON
     assert record["boxes"] == json.loads(json.dumps({r: {c: S.robot_box(r, c) for c in STUDY_CONTROLLERS}
                                                      for r in ROBOT_NAMES}))
     assert all(s["status"] == "completed" for s in record["sessions"][-1:])
+    every, _ = _runs(plain=False)
+    scaled = every[every["variant"] == "scale"]
+    assert set(scaled["robot"]) == {"two-link"} and scaled.groupby("optimizer").size().eq(SEEDS).all()
+    assert set(scaled["optimizer"]) == set(OPTIMIZERS) and len(every) == len(runs) + len(scaled)
+    assert all(s == S.robot_seed(2022, r, o, c, k, v) for r, o, c, v, k, s in
+               every[["robot", "optimizer", "controller", "variant", "replicate", "seed"]].itertuples(index=False))
     assert (runs["dof"] == runs["robot"].map(lambda r: S.model(r).dof)).all()
     # a run succeeds exactly when its best design settles within the limits, and then it has a design
     ok = runs["success"]
@@ -45,7 +57,7 @@ def test_the_robot_study_is_complete_and_records_its_setting():
 
 
 def test_every_tuned_design_respects_its_robots_limits():
-    runs, _ = _runs()
+    runs, _ = _runs(plain=False)
     ok = runs[runs["success"]]
     assert (ok["u_ratio"] <= 1.0 + 1e-12).all()
     limited = ok[ok["robot"].str.startswith("ur5")]
@@ -54,11 +66,11 @@ def test_every_tuned_design_respects_its_robots_limits():
 
 
 def test_the_payload_scan_holds_every_feasible_design_at_every_fraction():
-    runs, _ = _runs()
+    runs, _ = _runs(plain=False)
     payload = S.load_payload(BOOK_DATA / S.PAYLOAD_FILE)
     ok = runs[runs["success"]]
     assert len(payload) == len(ok) * len(S.PAYLOAD_FRACTIONS)
-    nominal = payload[payload["fraction"] == 0.0].merge(ok, on=["robot", "controller", "optimizer", "replicate"])
+    nominal = payload[payload["fraction"] == 0.0].merge(ok, on=["robot", "controller", "variant", "optimizer", "replicate"])
     assert np.array_equal(nominal["fod_x"].to_numpy(), nominal["fod_y"].to_numpy())
     top = payload[payload["fraction"] == 1.0]
     assert np.allclose(top["payload"], top["robot"].map(lambda r: S.model(r).rated_payload))
@@ -69,31 +81,34 @@ def test_the_payload_scan_holds_every_feasible_design_at_every_fraction():
 # three-joint UR5); the tuning is recomputed, its design's measures replayed once (not measured twice). The CTC
 # run and the chapter's also go to CI's emulated foreign platform; the MPC run, whose tuning costs 10 s here and
 # several times that beside the other tests, does not.
-ROBOT_SAMPLE = [pytest.param("ur5-3", "tso", "mpc", 0), pytest.param("ur5-6", "tso", "ctc", 1, marks=pytest.mark.recompute)]
+ROBOT_SAMPLE = [pytest.param("ur5-3", "tso", "mpc", "hp10", 0),
+                pytest.param("ur5-6", "tso", "ctc", "clip", 1, marks=pytest.mark.recompute),
+                pytest.param("two-link", "cmaes", "ctc", "scale", 4, marks=pytest.mark.recompute)]
 
 
-@pytest.mark.parametrize("robot, optimizer, kind, replicate", ROBOT_SAMPLE)
-def test_book_robot_rows_are_reproduced_from_their_seeds(robot, optimizer, kind, replicate):
+@pytest.mark.parametrize("robot, optimizer, kind, variant, replicate", ROBOT_SAMPLE)
+def test_book_robot_rows_are_reproduced_from_their_seeds(robot, optimizer, kind, variant, replicate):
     """By the contract: the tuned value identical on the recorded platform (then the whole row), within
     its cell elsewhere; the stored design's measures and payload scan replayed within tolerance."""
-    runs, record = _runs()
-    key = ["robot", "optimizer", "controller", "replicate"]
-    stored = runs.set_index(key).loc[(robot, optimizer, kind, replicate)]
-    row, _ = S.run_one(robot, optimizer, kind, replicate, measure_design=False)
+    runs, record = _runs(plain=False)
+    key = ["robot", "optimizer", "controller", "variant", "replicate"]
+    stored = runs.set_index(key).loc[(robot, optimizer, kind, variant, replicate)]
+    row, _ = S.run_one(robot, optimizer, kind, replicate, variant=variant, measure_design=False)
     assert row["seed"] == stored["seed"] and row["budget"] == stored["budget"]
-    cell = runs[(runs["robot"] == robot) & (runs["optimizer"] == optimizer) & (runs["controller"] == kind)]
-    rule = check_rerun(row["value"], stored["value"], cell["value"], recorded_platform(record),
+    cell = runs[(runs["robot"] == robot) & (runs["optimizer"] == optimizer) & (runs["controller"] == kind)
+                & (runs["variant"] == variant)]
+    rule = check_rerun(row["value"], stored["value"], cell["value"], recorded_platform(record, stored["tsompc_version"]),
                        what=f"{robot}-{optimizer}-{kind}-{replicate}")
     names = S.parameter_names(robot, kind)
     if rule == "exact":
         for col in ("nfev", "value_full", *names, *(f"y{i}" for i in range(1, len(names) + 1))):
             assert row[col] == stored[col] or (np.isnan(row[col]) and np.isnan(stored[col])), col
-    replay = S.evaluate(robot, kind, _params(robot, kind, stored)[None]).iloc[0]
+    replay = S.evaluate(robot, kind, _params(robot, kind, stored)[None], variant=variant).iloc[0]
     for col in ("fod", "itae", "u_ratio", "u_l2", "qd_ratio", "ts_max"):
         assert_close(replay[col], stored[col], what=col)
     assert replay["fod"] == stored["value"] or rule != "exact"
-    payload = S.load_payload(BOOK_DATA / S.PAYLOAD_FILE).set_index(key).loc[(robot, optimizer, kind, replicate)]
-    again = S.payload_scan(robot, kind, _params(robot, kind, stored))
+    payload = S.load_payload(BOOK_DATA / S.PAYLOAD_FILE).set_index(key).loc[(robot, optimizer, kind, variant, replicate)]
+    again = S.payload_scan(robot, kind, _params(robot, kind, stored), variant)
     for col in ("fod", "final_error"):
         assert_close(again[col].to_numpy(), payload[col].to_numpy(), what=f"payload {col}")
 

@@ -39,8 +39,11 @@ def test_the_rest(facts):
     assert facts["plus_settle"] and facts["minus_settle"] == 0
     assert facts["bd_paper_angle_rows_zero"] and facts["bd_zoh_angle_rows"] > 1e-3
     assert facts["factorial_paper_box_better"] == ["tso"] and facts["factorial_log_box"]["mpc_better"] == 8
-    assert all(c["mpc_better"] == 8 for c in facts["fair"].values())
-    assert facts["hv"]["ctc"] > facts["hv"]["mpc"] and facts["nmpc_ratio"] > 20
+    fair = facts["fair"]
+    assert all(c["mpc_better"] == 8 for c in fair["plain"].values())          # against the plain CTC at 500 N m
+    assert fair["few_sample"] == [500.0, 100.0] and round(fair["samples"][500.0]) == 4
+    assert 0.9 < fair["energy_vs_scale"]["itae"] < 1.2 < 2 < fair["energy_vs_clip"]["itae"]
+    assert fair["fronts"][500.0]["answer"] == "depends on the reference" and facts["nmpc_ratio"] > 20
 
 
 def test_torque_weight_sample_holds_the_sweeps_best(facts):
@@ -55,19 +58,44 @@ def test_claims_table(facts):
     table = verdict.claims_table()
     assert list(table.columns) == ["claim", "paper", "ours", "verdict", "confidence", "chapter"]
     assert table["verdict"].value_counts().to_dict() == {
-        "reproduced": 7, "contradicted": 2, "not reproduced": 2, "partly reproduced": 1}
+        "reproduced": 7, "contradicted": 2, "not testable as printed": 1, "partly reproduced": 1}
     assert table["confidence"].str.contains(": ").all()
     text = " ".join(table["ours"])
     assert "28 of 30" in text and "1 of 6" in text
+    assert not table["claim"].str.startswith("Eq ").any()                    # equations are not graded as results
     assert set(verdict.beyond()) == {"factorial", "chapter-fair", "chapter-robots", "chapter-nmpc"}
     # the front page's table reads in a minute: short cells, no e-notation
     assert not table[["paper", "ours"]].apply(lambda c: c.str.contains(r"\de[-+]\d")).any().any()
     assert (table["ours"].str.len() <= 90).all() and (table["confidence"].str.len() <= 70).all()
-    assert facts["fair_mpc_negative"] == facts["fair_mpc_runs"] == 240
-    assert "240 of its 240 runs" in verdict.beyond()["chapter-fair"]
+    fair = verdict.beyond()["chapter-fair"]
+    assert "depends on the actuator's authority" in fair and "few-sample regime" in fair
+    assert "changes with the reference point" in fair and "neither dominates" not in fair
     robots = verdict.beyond()["chapter-robots"]
-    assert "3 of 3 optimizers in both planes" in robots and "the best-tuned CTC beats the best-tuned MPC" in robots
+    assert "models of real manipulators" in robots and "the best-tuned CTC beats the best-tuned MPC" in robots
     assert "only TSO tunes that CTC" in robots and "beats every tuned CTC run" in robots
+
+
+def test_every_grade_follows_the_rule():
+    """The rule applied to every combination of the evidence's attributes, and every row of the table graded by
+    it: a chosen reading or fewer than three numbers is weak, two lines without an open reading strong."""
+    E = verdict.Evidence
+    for lines in (1, 2, 3):
+        for values in (0, 2, 3, 30):
+            for selection in (False, True):
+                for sensitive in (False, True):
+                    g = verdict.grade(E(lines, values, selection, sensitive, "x"), "reproduced")
+                    expected = ("weak" if selection or values < 3 else
+                                "strong" if lines >= 2 and not sensitive else "moderate")
+                    assert g == expected
+                    assert verdict.grade(E(lines, values, selection, sensitive, "x"), "not testable as printed") == "none"
+    table = verdict.claims_table()
+    grades = table["confidence"].str.split(":").str[0]
+    assert grades.isin((*verdict.CONFIDENCES, "none")).all()
+    assert ((grades == "none") == (table["verdict"] == "not testable as printed")).all()
+    by_claim = dict(zip(table["claim"], grades))
+    assert by_claim["§4.1, Table 1 as a whole"] == "weak"                    # a reading chosen on these numbers
+    assert by_claim["§4.1, Table 1: the CTC overshoots of the printed gains"] == "strong"
+    assert by_claim["§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12"] == "weak"   # no number to compare
 
 
 def test_sci():

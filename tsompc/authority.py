@@ -33,8 +33,8 @@ from .fair import (COVERING_HORIZON, FAIR_PROTOCOL, VARIANTS, _level, bang_bang_
 from .stats import holm, inf_quantile
 
 __all__ = ["LEVELS", "SWEEP_OPTIMIZERS", "SWEEP_SEEDS", "FEW_SAMPLES", "level_table", "sweep_runs",
-           "variant_summary", "family_summary", "verdict", "level_verdicts", "answer_facts", "level_sentence",
-           "answer_sentence"]
+           "variant_summary", "family_summary", "verdict", "best_cells", "level_verdicts", "answer_facts", "level_sentence",
+           "best_level_sentence", "answer_sentence", "short_answer"]
 
 #: The common torque limits of the sweep, N m: eight levels over three decades.
 LEVELS = (0.5, 1.0, 2.0, 5.0, 10.0, 50.0, 100.0, 500.0)
@@ -124,11 +124,43 @@ def verdict(runs: pd.DataFrame, objective: str) -> pd.DataFrame:
                 "a12_mpc_beats_ctc", "p", "p_holm"]]
 
 
+def best_cells(runs: pd.DataFrame, objective: str) -> pd.DataFrame:
+    """Per torque limit: each family's best cell (the optimizer and variant with the lowest median of the
+    objective tuned; a run that never settles the worst, ties to the first optimizer of
+    :data:`SWEEP_OPTIMIZERS` and the first variant), the two cells' medians, their ratio and difference,
+    A12 (P(a run of the MPC's best cell beats one of the CTC's)), the Mann-Whitney p and its Holm
+    adjustment over the levels: the comparison of each family in its strongest tuned form."""
+    from .stats import a12, mann_whitney_p
+
+    runs = runs[runs["objective"] == objective]
+    rows = []
+    for u, g in runs.groupby("u_max", sort=True):
+        best = {}
+        for c in ("mpc", "ctc"):
+            h = g[g["controller"] == c]
+            meds = [(inf_quantile(_values(k), 0.5), SWEEP_OPTIMIZERS.index(o) if o in SWEEP_OPTIMIZERS else 99,
+                     VARIANTS[c].index(v), o, v) for (o, v), k in h.groupby(["optimizer", "variant"])]
+            m, _, _, o, v = min(meds)
+            best[c] = (o, v, m, _values(h[(h["optimizer"] == o) & (h["variant"] == v)]))
+        (om, vm, mm, xm), (oc, vc, mc, xc) = best["mpc"], best["ctc"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = mm / mc
+        rows.append({"u_max": float(u), "mpc_optimizer": om, "mpc_variant": vm, "ctc_optimizer": oc, "ctc_variant": vc,
+                     "median_mpc": mm, "median_ctc": mc, "ratio_mpc_to_ctc": ratio, "difference": mm - mc,
+                     "a12_mpc_beats_ctc": a12(xm, xc), "p": mann_whitney_p(xm, xc)})
+    out = pd.DataFrame(rows)
+    out["p_holm"] = holm(out["p"].to_numpy())
+    return out
+
+
 def level_verdicts(runs: pd.DataFrame, objective: str, alpha: float = 0.05) -> pd.DataFrame:
     """Per torque limit, the answer of :func:`verdict`: ``MPC`` or ``CTC`` when every optimizer favours that
     family significantly (Holm p <= ``alpha``), ``tie`` when none is significant, ``mixed`` otherwise; with
-    the regime of :func:`level_table` and the range of the median ratios over the optimizers."""
+    the regime of :func:`level_table`, the range of the median ratios over the optimizers, and the answer
+    of :func:`best_cells` (``best_answer``: each family's best tuned cell against the other's, by the same
+    rule)."""
     v = verdict(runs, objective)
+    cells = best_cells(runs, objective).set_index("u_max")
     levels = level_table(sorted(set(v["u_max"]))).set_index("u_max")
     rows = []
     for u, g in v.groupby("u_max", sort=True):
@@ -136,12 +168,17 @@ def level_verdicts(runs: pd.DataFrame, objective: str, alpha: float = 0.05) -> p
         mpc = sig & (g["a12_mpc_beats_ctc"] > 0.5)
         ctc = sig & (g["a12_mpc_beats_ctc"] < 0.5)
         answer = ("MPC" if mpc.all() else "CTC" if ctc.all() else "tie" if not sig.any() else "mixed")
+        b = cells.loc[u]
+        best = ("tie" if b["p_holm"] > alpha else "MPC" if b["a12_mpc_beats_ctc"] > 0.5 else "CTC")
         rows.append({"u_max": float(u), "bang_bang_samples": float(levels.loc[u, "bang_bang_samples"]),
                      "regime": levels.loc[u, "regime"], "answer": answer, "optimizers": len(g),
                      "mpc_significant": int(mpc.sum()), "ctc_significant": int(ctc.sum()),
                      "a12_min": float(g["a12_mpc_beats_ctc"].min()), "a12_max": float(g["a12_mpc_beats_ctc"].max()),
                      "ratio_min": float(g["ratio_mpc_to_ctc"].min()), "ratio_max": float(g["ratio_mpc_to_ctc"].max()),
-                     "difference_min": float(g["difference"].min()), "difference_max": float(g["difference"].max())})
+                     "difference_min": float(g["difference"].min()), "difference_max": float(g["difference"].max()),
+                     "best_answer": best, "best_ratio": float(b["ratio_mpc_to_ctc"]), "best_difference": float(b["difference"]),
+                     "best_a12": float(b["a12_mpc_beats_ctc"]), "best_p_holm": float(b["p_holm"]),
+                     "best_mpc": f"{b['mpc_optimizer']} {b['mpc_variant']}", "best_ctc": f"{b['ctc_optimizer']} {b['ctc_variant']}"})
     return pd.DataFrame(rows)
 
 
@@ -173,12 +210,15 @@ def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict
     f["energy_vs_clip"] = {k: float(energy[(k, "hp10")] / energy[(k, "clip")]) for k in OBJECTIVES}
     f["energy_vs_scale"] = {k: float(energy[(k, "hp10")] / energy[(k, "scale")]) for k in OBJECTIVES}
     sweep = sweep_runs(every)
-    f["levels"] = {}
+    f["levels"], f["best_levels"] = {}, {}
     for k in OBJECTIVES:
         lv = level_verdicts(sweep, k)
         f["levels"][k] = {float(r.u_max): {"answer": r.answer, "ratio": (r.ratio_min, r.ratio_max),
                                            "difference": (r.difference_min, r.difference_max)}
                           for r in lv.itertuples(index=False)}
+        f["best_levels"][k] = {float(r.u_max): {"answer": r.best_answer, "ratio": r.best_ratio,
+                                                "difference": r.best_difference, "mpc": r.best_mpc, "ctc": r.best_ctc}
+                               for r in lv.itertuples(index=False)}
     table = level_table(sorted(set(sweep["u_max"])))
     f["few_sample"] = sorted(table.loc[table["regime"] == "few-sample", "u_max"].tolist(), reverse=True)
     f["samples"] = dict(zip(table["u_max"], table["bang_bang_samples"]))
@@ -209,34 +249,73 @@ def level_sentence(f: dict, objective: str) -> str:
     return "; ".join(parts)
 
 
+def best_level_sentence(f: dict, objective: str) -> str:
+    """Where each family in its best tuned cell (optimizer and variant, :func:`best_cells`) wins under
+    ``objective``, by how much (the ITAE's median ratio, Eq 9's median difference), and where it is a tie."""
+    levels = f["best_levels"][objective]
+    parts = []
+    for answer, say in (("MPC", "the MPC's"), ("CTC", "the CTC's"), ("tie", "a tie")):
+        us = [u for u, v in levels.items() if v["answer"] == answer]
+        if not us:
+            continue
+        if answer == "tie":
+            parts.append(f"{say} at {_levels_text(us)}")
+            continue
+        if objective == "itae":
+            gaps = [abs(1.0 - levels[u]["ratio"]) if answer == "MPC" else levels[u]["ratio"] - 1.0 for u in us]
+            gap = f"by {100 * min(gaps):.0f} to {100 * max(gaps):.0f} % of the median ITAE" if len(us) > 1 else \
+                f"by {100 * gaps[0]:.0f} % of the median ITAE"
+        else:
+            gaps = [abs(levels[u]["difference"]) for u in us]
+            gap = (f"by {min(gaps):.3f} to {max(gaps):.3f} in the median FoD" if len(us) > 1 else
+                   f"by {gaps[0]:.3f} in the median FoD")
+        parts.append(f"{say} at {_levels_text(us)} ({gap})")
+    return "; ".join(parts)
+
+
 def answer_sentence(f: dict) -> str:
     """The book's answer in a few sentences with their conditions (the fair chapter's and the front page's)."""
     few = f["few_sample"]
-    from .names import OPTIMIZER_NAMES
-
     cells = f["itae_best_cells"]
     close = cells["ctc"] / cells["mpc"] - 1.0
-    ctext = (f"the best CTC cell ({OPTIMIZER_NAMES.get(cells['ctc_optimizer'], cells['ctc_optimizer'])}, "
-             f"{SHORT_NAMES[cells['ctc_variant']]} CTC) has a median ITAE {100 * abs(close):.1f} % "
-             + ("above" if close > 0 else "below") + " the best MPC cell's")
-    out = (f"At the same actuator and against the strongest computed-torque controller each optimizer tuned, the "
-           f"answer depends on the actuator's authority. Under the ITAE, {level_sentence(f, 'itae')}. "
-           f"At 500 N m, where the fastest step takes {f['samples'][500.0]:.0f} samples "
-           f"(the few-sample regime, with {_levels_text([u for u in few if u != 500.0])}"
-           f"), the MPC is significantly better with {f['best']['itae']['mpc_better']} of {f['best']['itae']['n']} "
-           f"optimizers under the ITAE (against the plain CTC with {f['plain']['itae']['mpc_better']} of "
-           f"{f['plain']['itae']['n']}), but {ctext}, and the MPC spends {f['energy_vs_scale']['itae']:.2f} times the scaled CTC's energy "
-           f"(the {f['energy_vs_clip']['itae']:.1f} times of the plain CTC's is the clip's). "
-           f"Under Eq 9, {level_sentence(f, 'fod')}.")
+    from .names import OPTIMIZER_NAMES
+
+    out = (f"At the same actuator the answer depends on the actuator's authority and on the tuner. With each family "
+           f"in its best tuned form (the optimizer and variant of lowest median), the ITAE's verdict is "
+           f"{best_level_sentence(f, 'itae')}; per optimizer, against its best CTC variant, "
+           f"{level_sentence(f, 'itae')}. At 500 N m, where the fastest step takes {f['samples'][500.0]:.0f} samples "
+           f"(the few-sample regime, with {_levels_text([u for u in few if u != 500.0])}), the MPC is significantly "
+           f"better with {f['best']['itae']['mpc_better']} of {f['best']['itae']['n']} optimizers under the ITAE "
+           f"(against the plain CTC with {f['plain']['itae']['mpc_better']} of {f['plain']['itae']['n']}), but the best "
+           f"CTC cell ({OPTIMIZER_NAMES.get(cells['ctc_optimizer'], cells['ctc_optimizer'])}, "
+           f"{SHORT_NAMES[cells['ctc_variant']]} CTC) has a median ITAE {100 * abs(close):.1f} % "
+           + ("above" if close > 0 else "below") + " the best MPC cell's, and the MPC spends "
+           f"{f['energy_vs_scale']['itae']:.2f} times the scaled CTC's energy (the {f['energy_vs_clip']['itae']:.1f} "
+           f"times of the plain CTC's is the clip's). Under Eq 9, which counts whole samples, the best tuned forms' "
+           f"verdict is {best_level_sentence(f, 'fod')}.")
     if "fronts" in f:
         bits = []
         for u, v in f["fronts"].items():
             c4, c3 = v["coverage"], v["coverage_3"]
-            verdict = {"MPC": "the MPC's at every reference point", "CTC": "the CTC's at every reference point",
-                       "tie": "a tie at every reference point", "depends on the reference": "changes with the reference point"}
-            bits.append(f"at {u:g} N m the hypervolume's verdict {verdict[v['answer']]}, and without one "
+            verdict = {"MPC": "is the MPC's at every reference point", "CTC": "is the CTC's at every reference point",
+                       "tie": "is a tie at every reference point",
+                       "depends on the reference": "changes with the reference point"}
+            bits.append(f"at {u:g} N m the hypervolume's verdict {verdict[v['answer']]}, and, without one, "
                         f"{100 * c4['a_dominated_by_b']:.0f} % of the MPC's front points are dominated by the CTC's against "
                         f"{100 * c4['b_dominated_by_a']:.0f} % the other way ({100 * c3['a_dominated_by_b']:.0f} % and "
                         f"{100 * c3['b_dominated_by_a']:.0f} % without the robustness objective)")
         out += " On the four-objective fronts " + "; ".join(bits) + "."
     return out
+
+
+def short_answer(f: dict) -> str:
+    """The answer in one clause for the front page's abstract: where each family, in its best tuned cell,
+    wins under the ITAE, from :func:`answer_facts` (``best_levels``)."""
+    levels = f["best_levels"]["itae"]
+    bits = []
+    for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"), ("tie", "they tie")):
+        us = [u for u, v in levels.items() if v["answer"] == answer]
+        if us:
+            bits.append(f"{say} at {_levels_text(us)}")
+    return ("under the ITAE, each family in its best tuned form, " + ", ".join(bits)
+            + f"; at 500 N m the step takes {f['samples'][500.0]:.0f} samples")

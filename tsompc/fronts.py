@@ -256,7 +256,7 @@ def hv_reference(u_max: float = FAIR_U_MAX, fod: float | None = None) -> dict:
     u = _level(u_max)
     ref = dict(HV_REFERENCE)
     ref["u_peak"] = HV_REFERENCE["u_peak"] * u / FAIR_U_MAX
-    ref["u_l2"] = HV_REFERENCE["u_l2"] * (u / FAIR_U_MAX) * (bang_bang_time(u) / bang_bang_time(FAIR_U_MAX))
+    ref["u_l2"] = HV_REFERENCE["u_l2"] * (u / FAIR_U_MAX) ** 2 * (bang_bang_time(u) / bang_bang_time(FAIR_U_MAX))
     if fod is not None:
         ref["fod"] = float(fod)
     return ref

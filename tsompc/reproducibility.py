@@ -31,6 +31,8 @@ foreign platform on its own machine (:func:`foreign_features`).
 
 from __future__ import annotations
 
+import re
+
 import argparse
 import json
 import math
@@ -166,17 +168,30 @@ def same_platform(recorded: Mapping | None, current: Mapping | None = None) -> b
     return platform_key(recorded) == platform_key(platform_record() if current is None else current)
 
 
-def recorded_platform(provenance: Mapping | None) -> dict | None:
+def recorded_platform(provenance: Mapping | None, version: str | None = None) -> dict | None:
     """The platform a provenance record vouches for: its ``platform`` entry, or that of its
     sessions when every session ran on one platform; None when sessions ran on different
-    platforms (their rows cannot be told apart) or nothing was recorded."""
+    platforms (their rows cannot be told apart) or nothing was recorded.
+
+    ``version``, a row's ``tsompc_version``, narrows the sessions to those that made it: a version
+    from git (``...+g<hash>...``) names its commit, and the sessions run at that commit are taken;
+    a version that names no commit (``0.1.0``, before versions came from git) was written by the
+    record's first session. A study resumed on another machine thus keeps an exact platform for the
+    rows of each session, as long as the sessions of one commit ran on one platform."""
     if not provenance:
         return None
     top = provenance.get("platform")
     if isinstance(top, Mapping) and top.get("reconstructed"):
         return dict(top)                    # rows of unrecorded sessions: matches no platform
-    sessions = [s["platform"] for s in provenance.get("sessions", ()) if isinstance(s, Mapping) and s.get("platform")]
-    every = ([top] if isinstance(top, Mapping) else []) + sessions
+    runs = [s for s in provenance.get("sessions", ()) if isinstance(s, Mapping) and s.get("platform")]
+    if version is not None and runs:
+        match = re.search(r"\+g([0-9a-f]{7,40})", str(version))
+        if match:
+            runs = [s for s in runs if str((s.get("git") or {}).get("commit") or "").startswith(match.group(1))]
+        else:
+            runs = runs[:1]
+        top = None
+    every = ([top] if isinstance(top, Mapping) else []) + [s["platform"] for s in runs]
     if not every or any(platform_key(p) != platform_key(every[0]) for p in every[1:]):
         return None
     return dict(every[0])

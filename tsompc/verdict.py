@@ -13,15 +13,20 @@ forward-Euler error law of the computed-torque loop); the only typed numbers are
 ``tests/test_verdict.py`` recomputes them.
 
 The verdict scale is that of replication reports: *reproduced*, *partly reproduced*, *not
-reproduced*, *contradicted* (our evidence says the opposite under the paper's own conditions); the
-confidence is *strong* (independent lines agree, no selection involved), *moderate* or *weak* (few
-numbers, or a reading chosen to fit the same numbers it is scored on), each with its reason.
+reproduced*, *contradicted* (our evidence says the opposite under the paper's own conditions), and
+*not testable as printed* (the paper gives no number, or none our measurement can resolve). The
+confidence of a verdict follows one rule from recorded attributes of its evidence (:class:`Evidence`,
+:func:`grade`, :data:`GRADING_RULE`): *weak* when a reading was chosen to fit the same numbers it is
+scored on, or fewer than three numbers are compared; otherwise *strong* when two or more independent
+lines agree and no open reading or convention of the paper could turn the verdict; *moderate* else.
+Equations and errata are not graded as results (the errata page holds them).
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -30,14 +35,42 @@ from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
 from .plotting import _superscript
 from .readings import OS_TOLERANCE, READING_NAMES
 
-__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "euler_error_law_overshoot", "facts", "small_r", "sci", "claims_table",
-           "beyond"]
+__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "GRADING_RULE", "Evidence", "grade",
+           "euler_error_law_overshoot", "facts", "small_r", "sci", "claims_table", "beyond"]
 
 #: The stored results the verdict is computed from.
 DATA = Path(__file__).resolve().parent.parent / "book" / "data"
 #: The verdict scale and the confidence scale.
-VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "contradicted")
+VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "contradicted", "not testable as printed")
 CONFIDENCES = ("strong", "moderate", "weak")
+#: The grading rule, in words (the front page quotes it; :func:`grade` applies it).
+GRADING_RULE = ("weak: a reading of the paper was chosen to fit the same numbers it is scored on, or fewer than "
+                "three numbers are compared; strong: otherwise, when two or more independent lines of evidence "
+                "agree and no open reading or convention of the paper could turn the verdict; moderate: "
+                "otherwise. A claim the book cannot test as printed gets no grade.")
+
+
+class Evidence(NamedTuple):
+    """What a verdict rests on: ``lines`` independent lines of evidence (a closed form, a simulator, the
+    other simulator, ...), ``values`` the numbers compared, ``selection`` whether a reading was chosen by
+    the numbers it is scored on, ``sensitive`` whether an open reading or convention of the paper could
+    turn the verdict, ``reason`` one clause for the reader."""
+    lines: int
+    values: int
+    selection: bool
+    sensitive: bool
+    reason: str
+
+
+def grade(evidence: Evidence, verdict: str) -> str:
+    """The confidence of ``verdict`` by :data:`GRADING_RULE` (``"none"`` for a claim not testable as printed)."""
+    if verdict == "not testable as printed":
+        return "none"
+    if evidence.selection or evidence.values < 3:
+        return "weak"
+    if evidence.lines >= 2 and not evidence.sensitive:
+        return "strong"
+    return "moderate"
 _CTCS = [c for c in PAPER_TABLE1 if c.endswith("CTC")]
 _INDICES = ("IAE", "ITAE", "ISE", "ITSE")
 #: The common torque weights R1 = R2 of chapter 9's sweep (besides R = 0); the verdict evaluates its
@@ -173,8 +206,12 @@ def robots_sentence(rob: dict) -> str:
     two = [r for r in ("two-link", "two-link-vertical") if r in rob]
     ur5 = [r for r in ("ur5-3", "ur5-6") if r in rob]
     arm_counts = [f"{rob[r]['counts']['mpc_better']} of {rob[r]['counts']['n']}" for r in two]
+    scaled = [r for r in two if "scale" in rob[r].get("ctc_variants", ())]
     arm = (f"{arm_counts[0]} optimizers in both planes" if len(set(arm_counts)) == 1
-           else " and ".join(arm_counts) + " optimizers")
+           else " and ".join(arm_counts) + " optimizers (horizontal, vertical)")
+    if scaled:
+        arm += (" (against each optimizer's better CTC, clipped or with its feedback scaled, where the scaled CTC "
+                "was tuned: the horizontal plane)")
     always = sorted(set.intersection(*(set(rob[r]["ctc_always_feasible"]) for r in ur5))) if ur5 else []
     names = {"tso": "TSO", "cmaes": "CMA-ES", "random": "random search"}
     pairs = "; ".join(f"{r.upper()}: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
@@ -183,8 +220,9 @@ def robots_sentence(rob: dict) -> str:
     ctc_wins = all(rob[r]["ctc"]["median_fod"] < rob[r]["mpc"]["median_fod"] for r in ur5)
     rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in ur5 if "rate_best" in rob[r])
     energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in ur5 if "rate_best" in rob[r]]
-    return (f"Does it carry over to real manipulators (pinocchio models at their own torque limits and the UR5's "
-            f"velocity limits, accurate plant)? On the paper's arm, horizontal and vertical, the MPC tunes better with {arm}; "
+    return (f"Does it carry over to models of real manipulators (pinocchio models at their own torque limits and the "
+            f"UR5's velocity limits, accurate plant)? On the paper's arm, horizontal and vertical, the MPC tunes better "
+            f"with {arm}; "
             f"on the UR5 (3 and 6 joints), whose velocity limits bind and Eq 6 does not know, "
             + ("the best-tuned CTC beats the best-tuned MPC" if ctc_wins else "the verdict is mixed")
             + f" (median FoD {pairs})"
@@ -242,62 +280,64 @@ def claims_table(data=DATA) -> pd.DataFrame:
     ts_paper = {c: max(PAPER_TABLE1[c]["settling_time"]) for c in PAPER_TABLE1}
     os_worst = {c: max(PAPER_TABLE1[c]["overshoot"]) for c in PAPER_TABLE1}
     minus = ("contradicted" if f["minus_settle"] == 0 else "partly reproduced")
+    n_designs = len(PAPER_TABLE1)
+    E = Evidence
     rows = [
         ("§4.1, Table 1: the CTC overshoots of the printed gains",
          f"{min(os_paper):.2f}-{max(os_paper):.2f} %",
          f"all ten within {sci(f['os_dev_error_law'], 0)} points, from the Euler error law alone",
-         "reproduced", "strong: a closed form of the loop, no search over readings", "measures"),
+         "reproduced", E(2, len(os_paper), False, False, "a closed form of the loop and the simulator agree"),
+         "measures"),
         ("§4.1, Table 1 as a whole",
          f"{f['n_numbers']} numbers",
          f"{f['n_match']} of {f['n_numbers']} on the paper's simulator, {f['n_match_accurate']} on the accurate plant",
-         "reproduced", f"moderate: the best of {f['n_readings']} readings, scored on these numbers", "tuning"),
+         "reproduced", E(1, f["n_numbers"], True, True, f"the best of {f['n_readings']} readings, scored on these numbers"),
+         "tuning"),
         ("§4.1: TSO's optimum beats the trial-and-error weights",
          f"FoD {PAPER_TABLE1['TSO-MPC']['fod']} against {PAPER_TRIAL_AND_ERROR['fod']}",
-         f"both {f['fod_optimum']:.4f}: one plateau",
-         "not reproduced", f"strong: no reading of {f['n_readings']} separates them", "errata"),
+         f"both {f['fod_optimum']:.4f} with sampled times: one plateau",
+         "not testable as printed", E(1, 2, False, True, "the paper's times are interpolated, ours sampled"),
+         "errata"),
         ("§4.1, Table 1 re-tuned: TSO-MPC has the lowest FoD",
          f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f}-{f['paper_ctc_fod'][1]:.3f}",
          f"best {f['mpc_fod_best']:.3f} against {f['ctc_fod_best_min']:.3f}, but "
          f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles",
-         "partly reproduced", "moderate: six trials from one root seed", "tuning"),
+         "partly reproduced", E(1, f["mpc_trials"], False, True, "six trials a controller, one root seed"), "tuning"),
         ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
          f"{ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.0f} % against ≥ "
          f"{min(ts_paper[c] for c in _CTCS):.2f} s, {min(os_worst[c] for c in _CTCS):.1f} %",
          f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
          f"{f['ctc_os_min']:.1f} %", "reproduced",
-         "strong: every design; but at unequal actuators", "conclusions-settling"),
+         E(2, 2 * n_designs, False, False, "every design, both simulators; at unequal actuators"), "conclusions-settling"),
         ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE, ITSE",
          ", ".join(f"{k} {_g3(PAPER_TABLE2['TSO-MPC'][k])}" for k in _INDICES),
          ("lowest on all four" if f["t2_mpc_lowest"] else "not lowest on all four")
          + f", within {100 * max(abs(v) for v in f['t2_mpc_rel'].values()):.1f} % of the paper",
          "reproduced" if f["t2_mpc_lowest"] else "not reproduced",
-         "moderate: the ITSE read as the integral of (t e)²", "setpoint"),
+         E(1, len(_INDICES) * len(PAPER_TABLE2), False, True, "the ITSE read as the integral of (t e)²"), "setpoint"),
         ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
          f"largest error {sci(f['tracking_max'])} rad", "reproduced",
-         "moderate: no number in the paper to compare", "trajectory"),
+         E(1, 0, False, False, "no number in the paper to compare"), "trajectory"),
         ("§4.4: +50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
           f"largest steady-state error {sci(f['plus_ess'])} rad" if f["plus_settle"] else "not all settle"),
          "reproduced" if f["plus_settle"] else "not reproduced",
-         "moderate: with the error in the model, +50 % length diverges", "robustness-verdict"),
+         E(1, 4, False, True, "with the error in the model, +50 % length diverges"), "robustness-verdict"),
         ("§4.4: −50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'}; "
          f"trajectory errors up to {f['minus_fourier_max']:.1f} rad", minus,
-         "moderate: with the error in the model instead, −50 % settles", "robustness-verdict"),
+         E(1, 4, False, True, "with the error in the model instead, −50 % settles"), "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
-         "contradicted", "strong: deterministic, on both simulators", "conclusions-small-r"),
+         "contradicted", E(2, 5, False, False, "deterministic, on both simulators"), "conclusions-small-r"),
         ("§5: every algorithm reaches a small steady-state error", "stated",
-         f"at most {sci(f['ess_max'])} rad", "reproduced", "strong: every printed design, both simulators",
-         "conclusions-ess"),
-        ("Eq 3: $B_d = A^+ (e^{T_s A} - I) B$ is the discretised input matrix", "formula",
-         ("zero angle rows in every state, unlike the zero-order hold" if f["bd_paper_angle_rows_zero"]
-          else "angle rows not zero"),
-         "not reproduced", "strong: exact algebra, checked symbolically", "chapter-arm"),
+         f"at most {sci(f['ess_max'])} rad", "reproduced",
+         E(2, 2 * n_designs, False, False, "every printed design, both simulators"), "conclusions-ess"),
     ]
+    rows = [(claim, paper, ours, v, f"{grade(e, v)}: {e.reason}", where) for claim, paper, ours, v, e, where in rows]
     table = pd.DataFrame(rows, columns=["claim", "paper", "ours", "verdict", "confidence", "chapter"])
     assert table["verdict"].isin(VERDICTS).all()
-    assert table["confidence"].str.split(":").str[0].isin(CONFIDENCES).all()
+    assert table["confidence"].str.split(":").str[0].isin((*CONFIDENCES, "none")).all()
     return table
 
 

@@ -26,48 +26,34 @@ __all__ = ["RobotCTC"]
 
 
 @numba.njit(cache=True)
-def _ctc_batch(dyn, grav, kp, kd, x, r, a, umax, use_gravity, out):
+def _ctc_batch(dyn, grav, kp, kd, x, r, a, umax, use_gravity, scale, out):
+    """Computed torques of every row of ``x``: per-joint clipping, or with ``scale`` the direction-preserving
+    saturation ``clip(u0 + alpha M v_fb)``, ``u0 = M a + C qd (+ g)`` (:func:`tsompc.ctc.feedback_scale`)."""
     n = dyn.shape[0]
     ws = workspace(n)
     M = np.empty((n, n))
     C = np.empty((n, n))
     g = np.empty(n)
     v = np.empty(n)
-    for i in range(x.shape[0]):
-        _terms(dyn, grav, x[i, :n], x[i, n:], M, C, g, ws)
-        for j in range(n):
-            v[j] = a[j] + kd[i, j] * (r[n + j] - x[i, n + j]) + kp[i, j] * (r[j] - x[i, j])
-        for j in range(n):
-            s = g[j] if use_gravity else 0.0
-            for k in range(n):
-                s += M[j, k] * v[k] + C[j, k] * x[i, n + k]
-            out[i, j] = min(umax[j], max(-umax[j], s)) if np.isfinite(s) else s
-
-
-@numba.njit(cache=True)
-def _ctc_scaled_batch(dyn, grav, kp, kd, x, r, a, umax, use_gravity, out):
-    """The direction-preserving saturation: ``clip(u0 + alpha M v_fb)``, ``u0 = M a + C qd (+ g)``."""
-    n = dyn.shape[0]
-    ws = workspace(n)
-    M = np.empty((n, n))
-    C = np.empty((n, n))
-    g = np.empty(n)
-    f = np.empty(n)
     u0 = np.empty(n)
     w = np.empty(n)
     for i in range(x.shape[0]):
         _terms(dyn, grav, x[i, :n], x[i, n:], M, C, g, ws)
         for j in range(n):
-            f[j] = kd[i, j] * (r[n + j] - x[i, n + j]) + kp[i, j] * (r[j] - x[i, j])
+            f = kd[i, j] * (r[n + j] - x[i, n + j]) + kp[i, j] * (r[j] - x[i, j])
+            v[j] = f if scale else a[j] + f
         for j in range(n):
             s = g[j] if use_gravity else 0.0
             t = 0.0
             for k in range(n):
-                s += M[j, k] * a[k] + C[j, k] * x[i, n + k]
-                t += M[j, k] * f[k]
+                if scale:
+                    s += M[j, k] * a[k] + C[j, k] * x[i, n + k]
+                    t += M[j, k] * v[k]
+                else:
+                    s += M[j, k] * v[k] + C[j, k] * x[i, n + k]
             u0[j] = s
             w[j] = t
-        alpha = feedback_scale(u0, w, umax)
+        alpha = feedback_scale(u0, w, umax) if scale else 0.0
         for j in range(n):
             s = u0[j] + alpha * w[j]
             out[i, j] = min(umax[j], max(-umax[j], s)) if np.isfinite(s) else s
@@ -141,8 +127,8 @@ class RobotCTC:
         if r0.shape != (2 * n,) or a.shape != (n,):
             raise ValueError(f"r must have shape (k, {2 * n}) and a shape ({n},); got {r.shape} and {a.shape}")
         out = np.empty((self.n_agents, n))
-        kernel = _ctc_batch if self.saturation == "clip" else _ctc_scaled_batch
-        kernel(self.robot.dyn, self.robot.grav, self.kp, self.kd, x, r0, a, self.u_max, self.gravity_compensation, out)
+        _ctc_batch(self.robot.dyn, self.robot.grav, self.kp, self.kd, x, r0, a, self.u_max, self.gravity_compensation,
+                   self.saturation == "scale", out)
         return out
 
     def __repr__(self) -> str:

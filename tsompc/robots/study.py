@@ -858,7 +858,8 @@ def verdict_facts(runs: pd.DataFrame, rate: pd.DataFrame | None = None) -> dict:
     out = {}
     for r in _ordered_robots(runs):
         table, counts = controller_effect(runs, r)
-        entry = {"counts": dict(counts), "ctc_variants": sorted(set(table["variant_ctc"]))}
+        entry = {"counts": dict(counts), "ctc_best_variants": sorted(set(table["variant_ctc"])),
+                 "ctc_variants": sorted(set(runs.loc[(runs["robot"] == r) & (runs["controller"] == "ctc"), "variant"]))}
         for c in STUDY_CONTROLLERS:
             g = summ.loc[(r, c)]
             v, o = g["median fod"].idxmin()
