@@ -76,3 +76,29 @@ def test_best_cells_compare_each_family_in_its_strongest_tuned_form():
     assert b["a12_mpc_beats_ctc"] == 0.0 and b["p_holm"] < 0.05
     v = A.level_verdicts(_runs(cells), "itae").iloc[0]
     assert v["answer"] == "mixed" and v["best_answer"] == "CTC" and v["best_ctc"] == "cmaes clip"
+
+
+def _facts(answers, best=None, ratios=None):
+    ratios = ratios or {u: (0.9, 0.95) for u in answers}
+    levels = {u: {"answer": a, "ratio": ratios[u], "difference": (-0.01, -0.005)} for u, a in answers.items()}
+    best = best or answers
+    bl = {u: {"answer": a, "ratio": ratios[u][0], "difference": -0.01, "mpc": "tso hp10", "ctc": "cmaes scale"}
+          for u, a in best.items()}
+    return {"levels": {"itae": levels, "fod": levels}, "best_levels": {"itae": bl, "fod": bl}, "samples": {500.0: 4.08}}
+
+
+def test_the_generated_sentences_read_in_their_degenerate_cases():
+    assert A._levels_text([5.0]) == "5 N m" and A._levels_text([0.5, 500.0]) == "500 and 0.5 N m"
+    assert A._levels_text([1.0, 2.0, 500.0]) == "500, 2 and 1 N m"
+    one = _facts({500.0: "MPC"})
+    assert A.level_sentence(one, "itae") == "the MPC wins at 500 N m (its median ITAE 5 to 10 % below the best CTC's)"
+    assert A.best_level_sentence(one, "itae") == "the MPC's at 500 N m (by 10 % of the median ITAE)"
+    ties = _facts({500.0: "tie", 5.0: "tie"})
+    assert A.level_sentence(ties, "itae") == "they tie within the seeds' spread at 500 and 5 N m"
+    assert A.best_level_sentence(ties, "fod") == "a tie at 500 and 5 N m"
+    assert A.short_answer(ties) == ("under the ITAE, each family in its best tuned form, they tie at 500 and 5 N m; "
+                                    "at 500 N m the step takes 4 samples")
+    mixed = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "mixed"}, ratios={500.0: (0.9, 0.95), 5.0: (1.2, 1.3), 1.0: (0.8, 1.2)})
+    text = A.level_sentence(mixed, "itae")
+    assert text.startswith("the MPC wins at 500 N m") and "the CTC wins at 5 N m (the MPC's median ITAE 20 to 30 % above" in text
+    assert text.endswith("the two optimizers disagree at 1 N m") and "0 to 0" not in text

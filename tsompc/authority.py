@@ -182,6 +182,17 @@ def level_verdicts(runs: pd.DataFrame, objective: str, alpha: float = 0.05) -> p
     return pd.DataFrame(rows)
 
 
+def _pct(x: float) -> str:
+    """A share in per cent for prose, two significant digits: 1.4, 21, 130."""
+    v = 100 * abs(x)
+    return f"{v:.2g}" if v < 100 else f"{v:.0f}"
+
+
+def _range(lo: float, hi: float) -> str:
+    a, b = _pct(lo), _pct(hi)
+    return a if a == b else f"{a} to {b}"
+
+
 def _levels_text(levels) -> str:
     levels = sorted(levels, reverse=True)
     return (", ".join(f"{u:g}" for u in levels[:-1]) + " and " if len(levels) > 1 else "") + f"{levels[-1]:g} N m"
@@ -243,8 +254,8 @@ def level_sentence(f: dict, objective: str) -> str:
         if answer in ("MPC", "CTC") and objective == "itae":
             lo = min(levels[u]["ratio"][0] for u in us)
             hi = max(levels[u]["ratio"][1] for u in us)
-            gap = (f" (its median ITAE {100 * (1 - hi):.0f} to {100 * (1 - lo):.0f} % below the best CTC's)" if answer == "MPC"
-                   else f" (the MPC's median ITAE {100 * (lo - 1):.0f} to {100 * (hi - 1):.0f} % above the best CTC's)")
+            gap = (f" (its median ITAE {_range(1 - hi, 1 - lo)} % below the best CTC's)" if answer == "MPC"
+                   else f" (the MPC's median ITAE {_range(lo - 1, hi - 1)} % above the best CTC's)")
         parts.append(f"{say} at {_levels_text(us)}{gap}")
     return "; ".join(parts)
 
@@ -263,8 +274,7 @@ def best_level_sentence(f: dict, objective: str) -> str:
             continue
         if objective == "itae":
             gaps = [abs(1.0 - levels[u]["ratio"]) if answer == "MPC" else levels[u]["ratio"] - 1.0 for u in us]
-            gap = f"by {100 * min(gaps):.0f} to {100 * max(gaps):.0f} % of the median ITAE" if len(us) > 1 else \
-                f"by {100 * gaps[0]:.0f} % of the median ITAE"
+            gap = f"by {_range(min(gaps), max(gaps))} % of the median ITAE"
         else:
             gaps = [abs(levels[u]["difference"]) for u in us]
             gap = (f"by {min(gaps):.3f} to {max(gaps):.3f} in the median FoD" if len(us) > 1 else

@@ -205,13 +205,10 @@ def robots_sentence(rob: dict) -> str:
     """The robot chapter's answer in one sentence, from :func:`tsompc.robots.study.verdict_facts`."""
     two = [r for r in ("two-link", "two-link-vertical") if r in rob]
     ur5 = [r for r in ("ur5-3", "ur5-6") if r in rob]
-    arm_counts = [f"{rob[r]['counts']['mpc_better']} of {rob[r]['counts']['n']}" for r in two]
-    scaled = [r for r in two if "scale" in rob[r].get("ctc_variants", ())]
-    arm = (f"{arm_counts[0]} optimizers in both planes" if len(set(arm_counts)) == 1
-           else " and ".join(arm_counts) + " optimizers (horizontal, vertical)")
-    if scaled:
-        arm += (" (against each optimizer's better CTC, clipped or with its feedback scaled, where the scaled CTC "
-                "was tuned: the horizontal plane)")
+    plane = {"two-link": "in the horizontal plane", "two-link-vertical": "in the vertical plane"}
+    arm = "; ".join(f"{rob[r]['counts']['mpc_better']} of {rob[r]['counts']['n']} optimizers {plane[r]} "
+                    + ("(against each optimizer's better CTC, clipped or with its feedback scaled)"
+                       if "scale" in rob[r].get("ctc_variants", ()) else "(against the plain CTC)") for r in two)
     always = sorted(set.intersection(*(set(rob[r]["ctc_always_feasible"]) for r in ur5))) if ur5 else []
     names = {"tso": "TSO", "cmaes": "CMA-ES", "random": "random search"}
     pairs = "; ".join(f"{r.upper()}: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
@@ -221,8 +218,7 @@ def robots_sentence(rob: dict) -> str:
     rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in ur5 if "rate_best" in rob[r])
     energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in ur5 if "rate_best" in rob[r]]
     return (f"Does it carry over to models of real manipulators (pinocchio models at their own torque limits and the "
-            f"UR5's velocity limits, accurate plant)? On the paper's arm, horizontal and vertical, the MPC tunes better "
-            f"with {arm}; "
+            f"UR5's velocity limits, accurate plant)? On the paper's arm the MPC tunes better with {arm}; "
             f"on the UR5 (3 and 6 joints), whose velocity limits bind and Eq 6 does not know, "
             + ("the best-tuned CTC beats the best-tuned MPC" if ctc_wins else "the verdict is mixed")
             + f" (median FoD {pairs})"
