@@ -96,8 +96,9 @@ def test_the_generated_sentences_read_in_their_degenerate_cases():
     ties = _facts({500.0: "tie", 5.0: "tie"})
     assert A.level_sentence(ties, "itae") == "they tie within the seeds' spread at 500 and 5 N m"
     assert A.best_level_sentence(ties, "fod") == "a tie at 500 and 5 N m"
-    assert A.short_answer(ties) == ("under the ITAE, each family in its best tuned form, they tie at 500 and 5 N m; "
-                                    "at 500 N m the step takes 4 samples")
+    assert A.short_answer(ties) == "they tie at 500 and 5 N m (ITAE, best tuned forms; 4 samples a step at 500 N m)"
+    assert A.short_answer(_facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"})).startswith(
+        "the MPC wins at 500 N m, the CTC wins at 5 N m and they tie at 1 N m (")
     mixed = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "mixed"}, ratios={500.0: (0.9, 0.95), 5.0: (1.2, 1.3), 1.0: (0.8, 1.2)})
     text = A.level_sentence(mixed, "itae")
     assert text.startswith("the MPC wins at 500 N m") and "the CTC wins at 5 N m (the MPC's median ITAE 20 to 30 % above" in text

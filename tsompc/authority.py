@@ -290,9 +290,17 @@ def answer_sentence(f: dict) -> str:
     close = cells["ctc"] / cells["mpc"] - 1.0
     from .names import OPTIMIZER_NAMES
 
+    best = f["best_levels"]["itae"]
+    below = sorted((u for u in best if u < 500.0), reverse=True)
+    lower = [u for u in below if best[u]["ratio"] > 1.0]
+    side = ""
+    if below and lower == below:
+        gaps = [best[u]["ratio"] - 1.0 for u in below]
+        side = (f" (below 500 N m the best CTC cell's median ITAE is the lower at every limit, by "
+                f"{_range(min(gaps), max(gaps))} %)")
     out = (f"At the same actuator the answer depends on the actuator's authority and on the tuner. With each family "
            f"in its best tuned form (the optimizer and variant of lowest median), the ITAE's verdict is "
-           f"{best_level_sentence(f, 'itae')}; per optimizer, against its best CTC variant, "
+           f"{best_level_sentence(f, 'itae')}{side}; per optimizer, against its best CTC variant, "
            f"{level_sentence(f, 'itae')}. At 500 N m, where the fastest step takes {f['samples'][500.0]:.0f} samples "
            f"(the few-sample regime, with {_levels_text([u for u in few if u != 500.0])}), the MPC is significantly "
            f"better with {f['best']['itae']['mpc_better']} of {f['best']['itae']['n']} optimizers under the ITAE "
@@ -320,12 +328,12 @@ def answer_sentence(f: dict) -> str:
 
 def short_answer(f: dict) -> str:
     """The answer in one clause for the front page's abstract: where each family, in its best tuned cell,
-    wins under the ITAE, from :func:`answer_facts` (``best_levels``)."""
+    wins under the ITAE, and how many samples the step takes at 500 N m, from :func:`answer_facts`."""
     levels = f["best_levels"]["itae"]
     bits = []
     for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"), ("tie", "they tie")):
         us = [u for u, v in levels.items() if v["answer"] == answer]
         if us:
             bits.append(f"{say} at {_levels_text(us)}")
-    return ("under the ITAE, each family in its best tuned form, " + ", ".join(bits)
-            + f"; at 500 N m the step takes {f['samples'][500.0]:.0f} samples")
+    text = ", ".join(bits[:-1]) + (" and " if len(bits) > 1 else "") + bits[-1] if bits else "no level was compared"
+    return f"{text} (ITAE, best tuned forms; {f['samples'][500.0]:.0f} samples a step at 500 N m)"
