@@ -30,6 +30,15 @@ settling band in one sample; :func:`negative_fod_designs`). Whatever the objecti
 reports the tuned design's Eq 9 FoD (``fod``), its ITAE (``itae``) and its effort on the step: peak
 torque ``u_peak`` (N m) and ``u_l2 = int |u|^2 dt`` (N^2 m^2 s), both joints.
 
+Each family comes in the variants a practitioner would build at a torque limit (:data:`VARIANTS`): the
+CTC with per-joint clipping (``clip``), with the direction-preserving scaling of its feedback torque
+(``scale``) and as a two-degree-of-freedom CTC with a reference prefilter (``2dof``, a fifth searched
+coordinate :data:`PREFILTER_BOX`); the MPC of §4.1 (``hp10``) and, where the bang-bang step takes more
+than 20 samples, the MPC whose 20 moves of ``m`` samples cover it (``covering``). A run is keyed by its
+torque limit too (``u_max``, :func:`level_protocol`): the same store holds the fair study at 500 N m and
+the sweep over the actuator's authority (:mod:`tsompc.authority`). A verdict is taken against each
+optimizer's best variant (:func:`best_variants`, :func:`controller_effect`).
+
 Run ``r`` of an optimizer, a controller and an objective has the seed
 ``SeedSequence(root_seed, spawn_key=(i, j, r, 3, k))`` (``i, j`` as in :func:`tsompc.study.run_seed`,
 ``k`` the objective's index), independent of every other study's. Runs are cut at the study's
