@@ -281,9 +281,9 @@ def test_book_fair_study_is_complete_saturating_and_not_box_bound():
                mpc[["u_max", "variant", "prediction_step"]].itertuples(index=False))
 
 
-FAIR_SAMPLE = [(500.0, "random", "ctc", "clip", "fod", 3), (500.0, "tso", "mpc", "hp10", "fod", 0),
-               (500.0, "cmaes", "ctc", "2dof", "itae", 5), (2.0, "tso", "ctc", "scale", "fod", 4),
-               (10.0, "cmaes", "mpc", "hp10", "itae", 7)]
+# three rows of three sessions (the first, the variants at 500 N m, the sweep); chapter 17 recomputes two MPC rows
+FAIR_SAMPLE = [(500.0, "random", "ctc", "clip", "fod", 3), (500.0, "cmaes", "ctc", "2dof", "itae", 5),
+               (2.0, "tso", "ctc", "scale", "fod", 4)]
 
 
 @pytest.mark.recompute

@@ -82,8 +82,23 @@ def test_the_payload_scan_holds_every_feasible_design_at_every_fraction():
 # run and the chapter's also go to CI's emulated foreign platform; the MPC run, whose tuning costs 10 s here and
 # several times that beside the other tests, does not.
 ROBOT_SAMPLE = [pytest.param("ur5-3", "tso", "mpc", "hp10", 0),
-                pytest.param("ur5-6", "tso", "ctc", "clip", 1, marks=pytest.mark.recompute),
-                pytest.param("two-link", "cmaes", "ctc", "scale", 4, marks=pytest.mark.recompute)]
+                pytest.param("ur5-6", "tso", "ctc", "clip", 1, marks=pytest.mark.recompute)]
+
+
+def test_the_scaled_ctcs_of_the_papers_arm_replay():
+    """The scaled CTC's stored designs (their tuning is chaotic and costs 30 s a run; chapter 19 and the runs above
+    recompute tunings) replay their step's measures within the contract's tolerance, with the scaled saturation:
+    with per-joint clipping the same gains give other numbers."""
+    runs, _ = _runs(plain=False)
+    scaled = runs[(runs["variant"] == "scale") & runs["success"]]
+    best = scaled.sort_values(["fod", "optimizer", "replicate"], kind="stable").groupby("optimizer").head(1)
+    for _, row in best.iterrows():
+        x = _params("two-link", "ctc", row)
+        ev = S.evaluate("two-link", "ctc", x[None], variant="scale").iloc[0]
+        for col in ("fod", "itae", "u_ratio", "u_l2"):
+            assert_close(ev[col], row[col], what=f"{row['optimizer']} {col}")
+    clipped = S.evaluate("two-link", "ctc", _params("two-link", "ctc", best.iloc[0])[None]).iloc[0]
+    assert clipped["u_l2"] != best.iloc[0]["u_l2"]
 
 
 @pytest.mark.parametrize("robot, optimizer, kind, variant, replicate", ROBOT_SAMPLE)
