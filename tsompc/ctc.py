@@ -275,7 +275,8 @@ class ComputedTorque:
         self.prefilter = None if bandwidth is None else Prefilter(bandwidth, self.n_agents, 2, Ts)
         #: The prefilter's sample time (None without one: the law itself is static)
         self.Ts = None if self.prefilter is None else self.prefilter.Ts
-        self._umax = np.full(2, np.inf if self.u_max is None else self.u_max)
+        # the limits the scaled kernel keeps to: the actuator's for "scale", none for "clip" (clipped after it)
+        self._limits = np.full(2, np.inf if self.u_max is None or saturation == "clip" else self.u_max)
 
     def reset(self) -> None:
         """Forget the prefilter's state (the closed loop calls this first); nothing else is kept."""
@@ -335,9 +336,8 @@ class ComputedTorque:
         else:
             y, yd, acc = self.prefilter.output(x, r0[:2])
             ref = np.concatenate([y, yd], axis=1)
-        limits = self._umax if self.saturation == "scale" else np.full(2, np.inf)
         _ctc_scaled_batch(self._p, self.kp, self.kd, x, np.ascontiguousarray(ref), np.ascontiguousarray(acc),
-                          limits, out)
+                          self._limits, out)
         if self.saturation == "clip" and self.u_max is not None:
             np.clip(out, -self.u_max, self.u_max, out=out)
         return out
