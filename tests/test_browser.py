@@ -17,19 +17,26 @@ headless Chromium driven by Playwright.  A page fails on
   ``\\[``, ``\\begin{``) in the page's text outside math and code, such as a
   bibliography entry whose ``$^t$`` no tool converts.
 
-Four layout detectors (issue 12) report what a reader should not see; each finding is a
+Six layout detectors (issues 12 and 24) report what a reader should not see; each finding is a
 ``(detector, key)`` pair, the key naming the section and the element (for ``assert``, the line):
 
 - ``wide``: an element of the main column (``article.bd-article``) that sticks out of the
   column's content box, or whose content is wider than its box (``scrollWidth > clientWidth``,
-  overflow visible or hidden: spilled or clipped), unless it sits in a scroll box made for it
-  (an ancestor inside the article with ``overflow-x: auto`` or ``scroll``; ``book/_static/tsompc.css``
-  makes every cell's HTML output one).  Inline math is exempt from the box test (MathJax's glyphs
-  overhang the theme's overflow-hidden ``span.math`` by a few px), not from the column test;
+  overflow visible or hidden: spilled or clipped), and every scroll box of the article
+  (``overflow-x: auto`` or ``scroll``, such as the box ``book/_static/tsompc.css`` puts around a cell's
+  HTML output) whose content is wider than the box: a table that scrolls in its own box is, for a
+  reader, a cut-off table (issue 24).  Math is exempt from the box tests (MathJax's glyphs
+  overhang the theme's overflow-hidden ``span.math`` by a few px; a display equation scrolls in
+  MathJax's own box), not from the column test;
 - ``caption``: an ``<img>`` of a cell output, or a ``<figure>``, without a non-empty ``<figcaption>``;
 - ``assert``: a visible line of code (``<pre>``) holding an ``assert`` statement; code collapsed by
   ``hide-input`` or removed by ``remove-input``/``remove-cell`` is not visible;
-- ``small``: visible text whose computed font size is below 11 px, anywhere on the page.
+- ``small``: visible text whose computed font size is below 11 px, anywhere on the page;
+- ``colon``: a paragraph or list item that ends in ":" with nothing visible after it before the next
+  heading (a sentence announcing a table, list or figure that is not there; hidden cell sources do not
+  count as content);
+- ``range``: a generated range whose ends read the same ("between 0.070 and 0.070", "5 to 5 %"), in
+  the prose (tables are not searched); ``tsompc.prose`` writes ranges that cannot read so.
 
 Today's chapters break them: ``tests/browser_known_violations.json`` lists, per page, detector and
 key, how many findings are known.  A page fails on a finding beyond its list, and on an entry that no
@@ -76,7 +83,7 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
 VIEWPORT = {"width": 1280, "height": 900}
 TIMEOUT_MS = 30_000
 KNOWN = Path(__file__).with_name("browser_known_violations.json")
-DETECTORS = ("wide", "caption", "assert", "small")
+DETECTORS = ("wide", "caption", "assert", "small", "colon", "range")
 RECORD = os.environ.get("TSOMPC_BROWSER_RECORD", "")
 
 
@@ -299,6 +306,16 @@ _LAYOUT_REPORT = r"""() => {
                 detail: `content ${el.scrollWidth} px wide in a box of ${el.clientWidth} px (overflow-x ${cs.overflowX})`});
     }
   }
+  // (a2) wide inside a scroll box: a table (or any content) that scrolls in its own box is, for a reader,
+  // a cut-off table; every box of the article that can scroll horizontally and does is a finding
+  for (const el of article.querySelectorAll("*")) {
+    if (!scrolls(el) || !visible(el) || el.closest(".math, mjx-container") || reported.some(r => r.contains(el))) continue;
+    if (el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 1) {
+      reported.push(el);
+      out.push({detector: "wide", key: `${section(el)} ${describe(el)}`,
+                detail: `scrolls: content ${el.scrollWidth} px wide in a box of ${el.clientWidth} px`});
+    }
+  }
   // (b) caption: an image of a cell output or a figure without a caption
   for (const img of article.querySelectorAll("img")) {
     if (!visible(img)) continue;
@@ -321,6 +338,39 @@ _LAYOUT_REPORT = r"""() => {
     if (!visible(pre)) continue;
     for (const line of pre.textContent.split("\n"))
       if (/(^|[;:])\s*assert\s/.test(line)) out.push({detector: "assert", key: line.trim().slice(0, 100), detail: section(pre)});
+  }
+  // (e) colon: a paragraph or list item ending in ":" that nothing visible follows before the next
+  // heading or the end of the article (a sentence announcing a list, table or figure that is not there).
+  // Hidden cell sources (their toggles) and empty blocks are not content.
+  const isContent = el => visible(el) && !el.closest("details.hide, .cell_input, summary, .headerlink") &&
+    (el.textContent.trim() !== "" || el.matches("img, svg, mjx-container, table, figure") || el.querySelector("img, svg, mjx-container"));
+  const blocks = Array.from(article.querySelectorAll("p, li, dd")).filter(el => visible(el) && !el.closest("table, details.hide"));
+  for (const b of blocks) {
+    const text = b.textContent.replace(/\s+/g, " ").trim();
+    if (!text.endsWith(":")) continue;
+    let next = null;
+    const walker = document.createTreeWalker(article, NodeFilter.SHOW_ELEMENT);
+    walker.currentNode = b;
+    // the first element after b (not inside it) that is a heading or content
+    let node = b;
+    while (true) {
+      node = walker.nextNode();
+      if (!node) break;
+      if (b.contains(node)) continue;
+      if (/^H[1-6]$/.test(node.tagName)) { next = null; break; }
+      if (node.matches("p, li, table, pre, img, figure, mjx-container, ul, ol, dl, div.math, svg, blockquote") && isContent(node)) { next = node; break; }
+    }
+    if (!next) out.push({detector: "colon", key: `${section(b)} ${text.slice(-60)}`, detail: "ends in ':' and nothing follows"});
+  }
+  // (f) range: a generated range whose two ends read the same ("between 0.070 and 0.070", "5 to 5 %")
+  const RANGE = /(?:^|[^\d./])(\d[\d.,\u2009×⁰¹²³⁴⁵⁶⁷⁸⁹⁻]*)\s*(?:%|s|N m|rad)?\s+(?:and|to)\s+\1(?![\d.,×⁰¹²³⁴⁵⁶⁷⁸⁹⁻])/g;
+  for (const b of blocks) {
+    const text = b.textContent.replace(/\s+/g, " ");
+    for (const m of text.matchAll(RANGE)) {
+      const before = text.slice(0, m.index + m[0].indexOf(m[1])).trimEnd();
+      if (/(between|from|stays|spans|of|,|\()$/.test(before) || / to /.test(m[0]))
+        out.push({detector: "range", key: `${section(b)} ${m[0].trim().slice(0, 60)}`, detail: "a range whose ends read the same"});
+    }
   }
   // (d) small: visible text rendered below 11 px, anywhere on the page
   const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT, {acceptNode: n =>
@@ -515,6 +565,16 @@ assert x == 1, "shown to readers"</pre></div>
 <section id="text">
   <p class="tiny" style="font-size: 10px">tiny text</p>
   <p class="fine" style="font-size: 11px">small but readable text</p>
+  <p>The FoD stays between 0.070 and 0.070 up to 0.1 N m; the margin is 5 to 5 %.</p>
+  <p>The FoD stays between 0.070 and 0.075; from 1 to 10 N m; 500 and 50 N m.</p>
+</section>
+<section id="colon">
+  <h2>Dangling</h2>
+  <p class="dangling">The checks of this page:</p>
+  <div class="cell_input"><pre>x = 1</pre></div>
+  <h2>Announced</h2>
+  <p>The list follows:</p>
+  <ul><li>one item</li></ul>
 </section>
 </article></main></body></html>
 """
@@ -529,10 +589,15 @@ def test_the_layout_detectors_catch_broken_pages(site, browser):
     assert found == sorted([
         ("wide", "#wide div.too-wide"), ("wide", "#wide div.clipping"),
         ("caption", "#figures img"), ("caption", "#figures figure#fig-empty"),
+        ("wide", "#wide div.output.text_html"), ("wide", "#wide div.own-box"),
         ("assert", 'assert x == 1, "shown to readers"'),
-        ("small", "#text p.tiny")]), "\n".join(f"{f['detector']}: {f['key']} ({f['detail']})" for f in layout)
+        ("small", "#text p.tiny"), ("colon", "#colon The checks of this page:"),
+        ("range", "#text 0.070 and 0.070"), ("range", "#text 5 to 5")]), "\n".join(f"{f['detector']}: {f['key']} ({f['detail']})" for f in layout)
     # the comparison with the known list: a new finding and a fixed entry both fail
-    known = {"_layout.html": {"wide": {"#wide div.too-wide": 1, "#wide div.clipping": 1},
+    known = {"_layout.html": {"wide": {"#wide div.too-wide": 1, "#wide div.clipping": 1,
+                                       "#wide div.output.text_html": 1, "#wide div.own-box": 1},
+                              "colon": {"#colon The checks of this page:": 1},
+                              "range": {"#text 0.070 and 0.070": 1, "#text 5 to 5": 1},
                               "caption": {"#figures img": 1, "#figures figure#fig-empty": 1},
                               "assert": {'assert x == 1, "shown to readers"': 1},
                               "small": {"#text p.tiny": 1, "#text p.gone": 1}}}

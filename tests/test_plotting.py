@@ -138,3 +138,27 @@ def test_show_table_formats_names_and_hides_the_index():
         show_table(frame, names={"nope": "x"})
     with pytest.raises(ValueError, match="frame must be a pandas DataFrame"):
         show_table([1, 2])
+
+
+def test_show_table_wraps_long_text_with_spaces_only():
+    """The default wrap: text columns longer than WRAP_AFTER with a space (never a name at its hyphen)."""
+    from tsompc.plotting import WRAP_AFTER
+    frame = pd.DataFrame({"name": ["CMA-ES-with-a-long-hyphenated-name", "TSO"],
+                          "value": ["1.77×10⁻¹⁰⁰ ± 5.6×10⁻¹⁰⁰", "0 ± 0"], "short": ["a b", "c"]})
+    html = show_table(frame)._repr_html_()
+    wrapped = [c for c in frame.columns if f'class="data row0 col{list(frame.columns).index(c)} tsompc-wrap"' in html]
+    assert len(frame["name"][0]) > WRAP_AFTER and wrapped == ["value"]
+    assert "tsompc-wrap" not in show_table(frame, wrap=[])._repr_html_()
+
+
+def test_show_table_transposed():
+    """transpose: the first column's values head the columns, each cell keeps its own column's format."""
+    frame = pd.DataFrame({"controller": ["LPV-MPC", "NMPC"], "fod": [0.0712345, 0.07], "unsolved": [0, 3]})
+    t = show_table(frame, formats={"fod": "{:.4f}"}, names={"fod": "FoD"}, transpose="quantity")
+    assert t.text.columns.tolist() == ["quantity", "LPV-MPC", "NMPC"]
+    assert t.text.to_dict("list") == {"quantity": ["FoD", "unsolved"], "LPV-MPC": ["0.0712", "0"], "NMPC": ["0.0700", "3"]}
+    assert "tsompc-num" in t._repr_html_()
+    with pytest.raises(ValueError, match="transpose needs distinct values in the first column 'controller'"):
+        show_table(pd.DataFrame({"controller": ["a", "a"], "x": [1, 2]}), transpose="quantity")
+    with pytest.raises(ValueError, match="transpose must be a non-empty header text"):
+        show_table(frame, transpose="")

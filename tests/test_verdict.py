@@ -105,3 +105,27 @@ def test_sci():
 def test_steady_state_error_is_the_printed_designs_on_both_simulators(facts):
     replay = pd.read_csv(verdict.DATA / "table1_replay.csv")
     assert facts["ess_max"] == replay[["ess_link1", "ess_link2"]].to_numpy().max() < 1e-8
+
+
+def _robot(mpc_better, n=3, ctc=0.2, mpc=0.5, rate=None):
+    r = {"counts": {"mpc_better": mpc_better, "n": n}, "ctc_variants": ("clip",), "ctc_always_feasible": ["tso"],
+         "ctc": {"median_fod": ctc, "optimizer": "tso", "median_u_l2": 10.0},
+         "mpc": {"median_fod": mpc, "optimizer": "cmaes"}}
+    if rate is not None:
+        r.update(rate_best=rate, ctc_best_run=0.1, rate_best_u_l2=15.0)
+    return r
+
+
+def test_robots_sentence_reads_in_its_degenerate_cases():
+    """Counts of 0 and all, one robot of a kind, the MPC winning everywhere, no rate sweep: no empty clause."""
+    only_arm = verdict.robots_sentence({"two-link": _robot(0)})
+    assert "none of the 3 optimizers in the horizontal plane" in only_arm
+    assert "UR5" not in only_arm and "()" not in only_arm and " ;" not in only_arm and only_arm.endswith(").")
+    every = verdict.robots_sentence({"two-link": _robot(3), "ur5-6": _robot(1, ctc=0.9, mpc=0.3)})
+    assert "all 3 optimizers" in every and "on the UR5 (6 joints)" in every
+    assert "the best-tuned MPC beats the best-tuned CTC" in every and "sweep" not in every
+    mixed = verdict.robots_sentence({"ur5-3": _robot(1, rate=0.05), "ur5-6": _robot(1, ctc=0.9, mpc=0.3, rate=0.05)})
+    assert "the verdict is mixed" in mixed and "at 1.5 times" in mixed and "1.5 to 1.5" not in mixed
+    assert mixed.startswith("Does it carry over") and "On the UR5 (3 and 6 joints)" in mixed
+    with pytest.raises(ValueError, match="rob must hold"):
+        verdict.robots_sentence({})

@@ -31,6 +31,7 @@ import pandas as pd
 from .fair import (COVERING_HORIZON, FAIR_PROTOCOL, VARIANTS, _level, bang_bang_time, best_variants,
                    controller_effect, covering_needed, covering_step)
 from .stats import holm, inf_quantile
+from .prose import listing, span
 
 __all__ = ["LEVELS", "SWEEP_OPTIMIZERS", "SWEEP_SEEDS", "FEW_SAMPLES", "level_table", "sweep_runs",
            "variant_summary", "family_summary", "verdict", "best_cells", "level_verdicts", "answer_facts", "level_sentence",
@@ -189,13 +190,13 @@ def _pct(x: float) -> str:
 
 
 def _range(lo: float, hi: float) -> str:
-    a, b = _pct(lo), _pct(hi)
-    return a if a == b else f"{a} to {b}"
+    """Two shares in per cent, ``"10 to 21"``, or one (``"13"``) when both read the same."""
+    return span(lo, hi, _pct)
 
 
 def _levels_text(levels) -> str:
-    levels = sorted(levels, reverse=True)
-    return (", ".join(f"{u:g}" for u in levels[:-1]) + " and " if len(levels) > 1 else "") + f"{levels[-1]:g} N m"
+    """Torque limits for prose, largest first: ``"50, 5 and 1 N m"``, ``"500 N m"``."""
+    return listing(f"{u:g}" for u in sorted(levels, reverse=True)) + " N m"
 
 
 def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict:

@@ -278,7 +278,7 @@ def _parser() -> argparse.ArgumentParser:
     ro.add_argument("--no-progress", action="store_true", help="no progress bar")
     _engine_options(ro, "runs")
 
-    va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 03_tso",
+    va = sub.add_parser("validate", help="the optimizers' benchmark validation read by the chapter 'Transient search optimization' (03_tso)",
                         formatter_class=formatter,
                         description="Run the benchmark validation of the optimizers (every optimizer x five "
                                     "benchmark functions, the shifted-minimum runs, the authors' sequential loops) "
@@ -465,7 +465,7 @@ def _validate(args, argv) -> int:
                              for name in opts}
                 for experiment, (_, opts, _) in EXPERIMENTS.items()}
     record = {
-        "what": "benchmark validation of tsompc.optim read by the chapter 03_tso (tsompc.optim.validation."
+        "what": "benchmark validation of tsompc.optim read by the chapter 'Transient search optimization' (03_tso) (tsompc.optim.validation."
                 "run_validation)",
         "tsompc_version": __version__,
         "git": checkout,

@@ -140,7 +140,7 @@ def euler_zoh(params, x, u, out):
     """One explicit (forward) Euler step of length ``Ts`` per sample: ``x + Ts f(x, u)``.
 
     Not accurate (its angle update ignores the torque held over the sample); kept
-    because it is the simulator whose results the paper's Table 1 matches (chapter 4).
+    because it is the simulator whose results the paper's Table 1 matches (the chapter "Tuning the controllers").
     ``out`` receives ``f(x, u)``; the caller scales and adds.
     """
     shared = params.shape[0] == 1
@@ -172,7 +172,7 @@ class Plant:
     integrator : {"dopri", "euler"}, optional
         ``"dopri"`` (default): the accurate adaptive integration above. ``"euler"``:
         one forward-Euler step per sample, ``x(k+1) = x(k) + Ts f(x(k), u(k))``, the
-        crude simulator that the paper's Table 1 turns out to match (chapter 4); use it
+        crude simulator that the paper's Table 1 turns out to match (the chapter "Tuning the controllers"); use it
         only to test that reading.
     """
 

@@ -1,4 +1,4 @@
-"""The book's figure style and reader-facing tables; the robustness surfaces of chapter 14.
+"""The book's figure style and reader-facing tables; the robustness surfaces of the chapter "Robustness beyond ±50 %".
 
     use_book_style()                                       # once per notebook, after importing pyplot
     fig, axes = plt.subplots(1, 2, figsize=book_figsize(ncols=2))
@@ -9,7 +9,7 @@ The figure rule (:func:`use_book_style`): at most :data:`FIGURE_WIDTH` in wide a
 :data:`MAX_PANELS_PER_ROW` panels a row, so that the figure is shown unscaled in the
 book's main column at 1280 px and its text is at least the body text's size.
 
-Robustness surfaces (chapter 14):
+Robustness surfaces (the chapter "Robustness beyond ±50 %"):
 
     surf = surfaces(designs, protocol)
     status_table(surf, "TSO-MPC", "fod", step=2)           # the FoD, cells without one named by their status
@@ -191,9 +191,13 @@ def _superscript(n: int) -> str:
     return str(n).translate(_SUP)
 
 
+#: Text columns with values longer than this (and a space in one of them) wrap by default in show_table.
+WRAP_AFTER = 16
+
+
 def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None = None,
                names: Mapping[str, str] | None = None, columns=None, index: bool = False,
-               wrap=None, caption: str | None = None) -> Table:
+               wrap=None, caption: str | None = None, transpose: str | None = None) -> Table:
     """``frame`` as a table for readers: formatted numbers, reader-facing column names, one header row.
 
     Parameters
@@ -215,9 +219,16 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
         Text columns (code names) that wrap inside a bounded width (CSS class ``tsompc-wrap``); every other
         cell stays on one line (``white-space: nowrap``, see ``book/_static/tsompc.css``), numeric columns
         right-aligned (class ``tsompc-num``).  Default: the columns of strings whose longest value exceeds
-        30 characters.
+        ``WRAP_AFTER`` (16) characters and that hold a space (``"1.8×10⁻¹⁰ ± 5.6×10⁻¹⁰"`` wraps at its
+        spaces; a name such as ``"CMA-ES"`` is never broken at its hyphen).  A wrapping column takes its
+        longest value's width when the table fits the column and shrinks to its longest word when not.
     caption : str, optional
         A caption above the table.
+    transpose : str, optional
+        Show the table turned by a quarter: the formatted values of the first column (after ``index``)
+        become the column headers, the other columns' reader names the rows of a first column headed
+        ``transpose``.  For a few rows of many quantities, which would not fit the page side by side;
+        each cell keeps its own column's format.
 
     Returns
     -------
@@ -242,7 +253,8 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
             raise ValueError(f"{what} names columns not in the table: {unknown}")
     if wrap is None:
         wrap = [c for c in df.columns if (pd.api.types.is_object_dtype(df[c]) or pd.api.types.is_string_dtype(df[c]))
-                and max((len(str(v)) for v in df[c]), default=0) > 30]
+                and max((len(str(v)) for v in df[c]), default=0) > WRAP_AFTER
+                and any(" " in str(v).strip() for v in df[c])]
     cells = {}
     for c in df.columns:
         f = formats.get(c)
@@ -251,11 +263,25 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
     text = pd.DataFrame(cells, columns=[names.get(c, c) for c in df.columns])
     text.columns = [str(c) for c in text.columns]
     text.columns.name = None
+    if transpose is not None:
+        if not isinstance(transpose, str) or not transpose:
+            raise ValueError(f"transpose must be a non-empty header text; got {transpose!r}")
+        key = text.columns[0]
+        if text[key].duplicated().any():
+            raise ValueError(f"transpose needs distinct values in the first column {key!r}; "
+                             f"got {list(text[key])}")
+        text = text.set_index(key).T.rename_axis(transpose).reset_index()
+        text.columns = [str(c) for c in text.columns]
+        text.columns.name = None
     digest = hashlib.sha1((text.to_csv(index=False) + (caption or "")).encode("utf-8")).hexdigest()[:10]
     styler = text.style.hide(axis="index").set_uuid(f"tsompc{digest}").set_table_attributes(
         'class="dataframe tsompc-table"')
     classes = pd.DataFrame("", index=text.index, columns=text.columns)
-    for c in df.columns:
+    if transpose is not None:
+        classes.iloc[:, 1:] = "tsompc-num"
+        if max((len(v) for v in text.iloc[:, 0]), default=0) > WRAP_AFTER:
+            classes.iloc[:, 0] = "tsompc-wrap"
+    for c in df.columns if transpose is None else ():
         if c in wrap:
             classes[str(names.get(c, c))] = "tsompc-wrap"
         elif pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]):

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
-from .plotting import _superscript
+from .prose import listing, number, of_total, span, sci  # noqa: F401  (sci: the prose format the chapters import from here)
 from .readings import OS_TOLERANCE, READING_NAMES
 
 __all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "GRADING_RULE", "Evidence", "grade",
@@ -73,7 +73,7 @@ def grade(evidence: Evidence, verdict: str) -> str:
     return "moderate"
 _CTCS = [c for c in PAPER_TABLE1 if c.endswith("CTC")]
 _INDICES = ("IAE", "ITAE", "ISE", "ITSE")
-#: The common torque weights R1 = R2 of chapter 9's sweep (besides R = 0); the verdict evaluates its
+#: The common torque weights R1 = R2 of the conclusions chapter's sweep (besides R = 0); the verdict evaluates its
 #: points 3-6, which hold the sweep's best (``tests/test_verdict.py`` checks this on the whole sweep).
 TORQUE_SWEEP = np.geomspace(1e-3, 50, 30)
 
@@ -147,7 +147,7 @@ def _facts(data: str) -> dict:
     f["fod_optimum"] = float(mpc.loc[("paper", "paper optimum"), "fod"])
     f["fod_trial_and_error"] = float(mpc.loc[("paper", "trial and error"), "fod"])
     f["fod_step"] = float(np.exp(-protocol.eta) * protocol.Ts)
-    # the printed designs on both simulators (chapter 9, section 3, replays the same designs and checks this number)
+    # the printed designs on both simulators (the conclusions chapter, section 3, replays the same designs and checks this number)
     f["ess_max"] = float(replay[["ess_link1", "ess_link2"]].to_numpy().max())
     # -- Table 1 re-tuned (six trials per controller)
     t1 = _read(data, "table1.csv").set_index("controller")
@@ -178,7 +178,7 @@ def _facts(data: str) -> dict:
     Bp, Bz = discretize(A0, B0, protocol.Ts, "paper")[1], discretize(A0, B0, protocol.Ts, "zoh")[1]
     f["bd_paper_angle_rows_zero"] = bool(np.all(Bp[:2] == 0.0))
     f["bd_zoh_angle_rows"] = float(np.abs(Bz[:2]).max())
-    # -- §5's torque weight: R = 0 against the points of chapter 9's sweep around its best one
+    # -- §5's torque weight: R = 0 against the points of the conclusions chapter's sweep around its best one
     f.update(small_r())
     # -- beyond the paper: the factorial study (paper's box and log scale), the fair study, the fronts, NMPC
     for key, name in (("paper_box", "study.csv"), ("log_box", "study_log.csv")):
@@ -202,39 +202,53 @@ def _facts(data: str) -> dict:
 
 
 def robots_sentence(rob: dict) -> str:
-    """The robot chapter's answer in one sentence, from :func:`tsompc.robots.study.verdict_facts`."""
+    """The robot chapter's answer in one sentence, from :func:`tsompc.robots.study.verdict_facts`.
+
+    Each clause is there only for the robots ``rob`` holds (the paper's arm in either plane, the UR5 with 3 or
+    6 joints), and counts read as counts ("none of the 3 optimizers", "all 3 optimizers")."""
     two = [r for r in ("two-link", "two-link-vertical") if r in rob]
     ur5 = [r for r in ("ur5-3", "ur5-6") if r in rob]
+    if not two and not ur5:
+        raise ValueError(f"rob must hold the paper's arm or a UR5; got {sorted(rob)}")
     plane = {"two-link": "in the horizontal plane", "two-link-vertical": "in the vertical plane"}
-    arm = "; ".join(f"{rob[r]['counts']['mpc_better']} of {rob[r]['counts']['n']} optimizers {plane[r]} "
-                    + ("(against each optimizer's better CTC, clipped or with its feedback scaled)"
-                       if "scale" in rob[r].get("ctc_variants", ()) else "(against the plain CTC)") for r in two)
-    always = sorted(set.intersection(*(set(rob[r]["ctc_always_feasible"]) for r in ur5))) if ur5 else []
     names = {"tso": "TSO", "cmaes": "CMA-ES", "random": "random search"}
-    pairs = "; ".join(f"{r.upper()}: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
-                      f"against {_g3(rob[r]['mpc']['median_fod'])} ({names.get(rob[r]['mpc']['optimizer'])}-MPC)"
-                      for r in ur5)
-    ctc_wins = all(rob[r]["ctc"]["median_fod"] < rob[r]["mpc"]["median_fod"] for r in ur5)
-    rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in ur5 if "rate_best" in rob[r])
-    energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in ur5 if "rate_best" in rob[r]]
-    return (f"Does it carry over to models of real manipulators (pinocchio models at their own torque limits and the "
-            f"UR5's velocity limits, accurate plant)? On the paper's arm the MPC tunes better with {arm}; "
-            f"on the UR5 (3 and 6 joints), whose velocity limits bind and Eq 6 does not know, "
-            + ("the best-tuned CTC beats the best-tuned MPC" if ctc_wins else "the verdict is mixed")
-            + f" (median FoD {pairs})"
-            + (f", though only {' and '.join(names.get(o, o) for o in always)} tunes that CTC to a feasible design "
-               f"in every run" if always else ", though no optimizer tunes that CTC to a feasible design in every run")
-            + "; with the velocity limits in its QP, a 15-point sweep of the MPC "
-            + ("beats every tuned CTC run" if all(rob[r].get("rate_best", np.inf) < rob[r]["ctc_best_run"] for r in ur5)
-               else "does not beat every tuned CTC run")
-            + f" (best FoD {rate}), at "
-            + (f"{energy[0]:.1f}" if len({round(e, 1) for e in energy}) == 1 else f"{min(energy):.1f} to {max(energy):.1f}")
-            + " times the best CTC cell's median energy, with a limit in its QP that the CTC has no counterpart for.")
+    clauses = []
+    if two:
+        arm = "; ".join(f"{of_total(rob[r]['counts']['mpc_better'], rob[r]['counts']['n'], 'optimizer')} {plane[r]} "
+                        + ("(against each optimizer's better CTC, clipped or with its feedback scaled)"
+                           if "scale" in rob[r].get("ctc_variants", ()) else "(against the plain CTC)") for r in two)
+        clauses.append(f"on the paper's arm the MPC tunes better with {arm}")
+    if ur5:
+        always = sorted(set.intersection(*(set(rob[r]["ctc_always_feasible"]) for r in ur5)))
+        pairs = "; ".join(f"{r.upper()}: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
+                          f"against {_g3(rob[r]['mpc']['median_fod'])} ({names.get(rob[r]['mpc']['optimizer'])}-MPC)"
+                          for r in ur5)
+        wins = [rob[r]["ctc"]["median_fod"] < rob[r]["mpc"]["median_fod"] for r in ur5]
+        verdict = ("the best-tuned CTC beats the best-tuned MPC" if all(wins) else
+                   "the best-tuned MPC beats the best-tuned CTC" if not any(wins) else "the verdict is mixed")
+        joints = listing(r.split("-")[1] for r in ur5)
+        text = (f"on the UR5 ({joints} joints), whose velocity limits bind and Eq 6 does not know, {verdict} "
+                f"(median FoD {pairs})"
+                + (f", though only {listing(names.get(o, o) for o in always)} tunes that CTC to a feasible design "
+                   f"in every run" if always else ", though no optimizer tunes that CTC to a feasible design in every run"))
+        swept = [r for r in ur5 if "rate_best" in rob[r]]
+        if swept:
+            rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in swept)
+            energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in swept]
+            text += ("; with the velocity limits in its QP, a 15-point sweep of the MPC "
+                     + ("beats every tuned CTC run" if all(rob[r]["rate_best"] < rob[r]["ctc_best_run"] for r in swept)
+                        else "does not beat every tuned CTC run")
+                     + f" (best FoD {rate}), at {span(min(energy), max(energy), lambda e: f'{e:.1f}')} times the best "
+                     "CTC cell's median energy, with a limit in its QP that the CTC has no counterpart for")
+        clauses.append(text)
+    out = "; ".join(clauses)
+    return ("Does it carry over to models of real manipulators (pinocchio models at their own torque limits"
+            + (" and the UR5's velocity limits" if ur5 else "") + f", accurate plant)? {out[0].upper()}{out[1:]}.")
 
 
 def small_r() -> dict:
     """§5's torque weight on the paper's simulator: FoD at R = 0 (``fod_R0``) and at the best R
-    (``R_best``, ``fod_R_best``) among the points of chapter 9's sweep around its minimum
+    (``R_best``, ``fod_R_best``) among the points of the conclusions chapter's sweep around its minimum
     (``TORQUE_SWEEP[3:7]``, R1 = R2 = R, at Table 1's Q1, Q2): the home's number, for any page."""
     from .protocol import Protocol, mpc_objective
 
@@ -253,16 +267,8 @@ def _pct(x: float) -> str:
     return f"{100 * x:+.1f} %"
 
 
-def sci(x: float, digits: int = 1) -> str:
-    """``x`` for prose: ``7×10⁻⁵`` (``digits`` decimals of the mantissa; plain ``0`` for zero), never e-notation."""
-    if x == 0:
-        return "0"
-    m, e = f"{x:.{digits}e}".split("e")
-    return f"{m}×10{_superscript(int(e))}"
-
-
 def _g3(x: float) -> str:
-    return f"{x:.3g}" if abs(x) >= 1e-3 else sci(x, 2)
+    return number(x, 3)
 
 
 def claims_table(data=DATA) -> pd.DataFrame:

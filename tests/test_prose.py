@@ -1,0 +1,59 @@
+"""tsompc.prose: one format per kind of number, and phrases tested on their degenerate cases."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tsompc import prose
+
+
+def test_p_value_one_format():
+    assert prose.p_value(0.0) == "<10⁻⁴" and prose.p_value(9.9e-5) == "<10⁻⁴"
+    assert prose.p_value(1e-4) == "0.0001" and prose.p_value(3.14e-4) == "0.00031"
+    assert prose.p_value(0.031) == "0.031" and prose.p_value(0.4249) == "0.42"
+    assert prose.p_value(1.0) == "1.0" and prose.p_value(0.999) == "1.0"
+    assert all("e" not in prose.p_value(p) for p in np.geomspace(1e-12, 1, 50))
+    for bad in (-0.1, 1.5, "abc", None):
+        with pytest.raises(ValueError, match="p must"):
+            prose.p_value(bad)
+
+
+def test_fod_sci_number():
+    assert prose.fod(0.07) == "0.0700" and prose.fod(math.inf) == "∞" and prose.fod(-0.0) == "0.0000"
+    assert prose.sci(7.12e-5) == "7.1×10⁻⁵" and prose.sci(0) == "0" and prose.sci(2.5e3, 2) == "2.50×10³"
+    assert prose.number(0.0123) == "0.0123" and prose.number(2e-15, tiny=1e-12) == "0"
+    assert prose.number(12345.0) == "1.23×10⁴" and prose.number(math.nan) == "–" and prose.number(-math.inf) == "−∞"
+    assert prose.sci_text("1.5e-07 ± 2e+03") == "1.5×10⁻⁷ ± 2×10³" and prose.sci_text(1.23e-8) == "1.23×10⁻⁸"
+    with pytest.raises(ValueError, match="x must be a real number"):
+        prose.number("abc")
+
+
+def test_ranges_whose_ends_read_the_same():
+    """No "between 0.070 and 0.070": equal ends, or ends equal once formatted, read as one value."""
+    assert prose.span(0.0701, 0.0702, prose.fod) == "0.0701 to 0.0702"
+    assert prose.span(0.07001, 0.07004, prose.fod) == "0.0700"
+    assert prose.span(1, 1, unit="N m") == "1 N m" and prose.span(1, 2, unit="N m") == "1 to 2 N m"
+    assert prose.between(0.07, 0.07, prose.fod) == "at 0.0700"
+    assert prose.between(0.07, 0.08, prose.fod, "s") == "between 0.0700 and 0.0800 s"
+
+
+def test_counts_of_zero_one_and_all():
+    assert [prose.count(n, "run") for n in (0, 1, 3)] == ["no run", "1 run", "3 runs"]
+    assert prose.count(2, "axis", "axes") == "2 axes"
+    assert [prose.of_total(n, 8, "optimizer") for n in (0, 1, 8)] == [
+        "none of the 8 optimizers", "1 of 8 optimizers", "all 8 optimizers"]
+    assert prose.of_total(2, 2, "link") == "both links" and prose.of_total(1, 1, "seed") == "the one seed"
+    assert prose.of_total(0, 1, "seed") == "not the one seed"
+    for bad in ((-1, 3), (4, 3), (1, 0), (1.5, 3)):
+        with pytest.raises(ValueError, match="counts"):
+            prose.of_total(*bad, "run")
+    with pytest.raises(ValueError, match="n must be a count"):
+        prose.count(-1, "run")
+
+
+def test_listing():
+    assert prose.listing(["TSO"]) == "TSO" and prose.listing(["TSO", "DE"]) == "TSO and DE"
+    assert prose.listing(["a", "b", "c"], last="or") == "a, b or c"
+    with pytest.raises(ValueError, match="must not be empty"):
+        prose.listing([])

@@ -1,0 +1,146 @@
+"""Numbers and phrases for the book's prose and tables: one format per kind of number, and phrases
+that read right in their degenerate cases.
+
+One home for each kind of number the book prints (issue 24):
+
+- :func:`p_value` -- a p value: two significant digits, ``"<10⁻⁴"`` below 10⁻⁴ (a Mann-Whitney test on
+  30 + 30 runs resolves no smaller value that matters), never e-notation;
+- :func:`fod` -- a figure of demerit (Eq 9): four decimals, ``"∞"`` for a design that never settles;
+- :func:`sci` -- a small or large quantity: ``7.1×10⁻⁵``, never e-notation;
+- :func:`number` -- any other quantity: ``digits`` significant digits inside [10⁻³, 10⁴), :func:`sci` outside,
+  ``"0"`` at round-off (below ``tiny``), ``"∞"``;
+- :func:`sci_text` -- a text with numbers in e-notation rewritten as :func:`sci` does.
+
+And the phrases whose generated forms read as nonsense when two ends meet or a count is 0 or 1:
+
+- :func:`span` -- ``"0.070 to 0.075"``, or ``"0.070"`` when both ends read the same;
+- :func:`between` -- ``"between 0.070 and 0.075"``, or ``"at 0.070"``;
+- :func:`count` -- ``"no run"``, ``"1 run"``, ``"3 runs"``;
+- :func:`of_total` -- ``"none of the 8 optimizers"``, ``"1 of 8 optimizers"``, ``"all 8 optimizers"``;
+- :func:`listing` -- ``"a"``, ``"a and b"``, ``"a, b and c"``.
+
+Every function is tested on those cases (``tests/test_prose.py``); the browser check
+(``tests/test_browser.py``) flags a range whose ends are equal and a sentence that ends in a colon with
+nothing after it on any page.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Callable, Iterable
+
+_SUP = str.maketrans("-+0123456789", "⁻⁺⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+#: Below this a p value reads "<10⁻⁴".
+P_FLOOR = 1e-4
+
+
+def _real(x, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number; got {x!r}") from None
+    return v
+
+
+def sci(x, digits: int = 1) -> str:
+    """``x`` as ``m×10ⁿ`` with ``digits`` decimals of the mantissa (``"0"`` for zero, ``"∞"``), never e-notation."""
+    v = _real(x, "x")
+    if math.isnan(v):
+        return "–"
+    if math.isinf(v):
+        return "∞" if v > 0 else "−∞"
+    if v == 0:
+        return "0"
+    m, e = f"{v:.{digits}e}".split("e")
+    return f"{m}×10{str(int(e)).translate(_SUP)}"
+
+
+def number(x, digits: int = 3, tiny: float = 0.0) -> str:
+    """A quantity for prose: ``digits`` significant digits inside [10⁻³, 10⁴), :func:`sci` outside it,
+    ``"0"`` when ``|x| <= tiny`` (a value at round-off, whose digits depend on the CPU), ``"∞"``, ``"–"`` for NaN."""
+    v = _real(x, "x")
+    if math.isnan(v):
+        return "–"
+    if math.isinf(v):
+        return "∞" if v > 0 else "−∞"
+    if v == 0 or abs(v) <= tiny:
+        return "0"
+    if 1e-3 <= abs(v) < 1e4:
+        return f"{v:.{digits}g}"
+    return sci(v, digits - 1)
+
+
+def p_value(p) -> str:
+    """A p value: ``"<10⁻⁴"`` below :data:`P_FLOOR`, else two significant digits (``0.031``, ``0.42``, ``1.0``)."""
+    v = _real(p, "p")
+    if not 0.0 <= v <= 1.0:
+        raise ValueError(f"p must be in [0, 1]; got {p!r}")
+    if v < P_FLOOR:
+        return "<10" + str(int(math.log10(P_FLOOR))).translate(_SUP)
+    if v >= 0.995:
+        return "1.0"
+    return f"{v:.2g}"
+
+
+def fod(x) -> str:
+    """A figure of demerit (Eq 9): four decimals; ``"∞"`` for a design that never settles."""
+    v = _real(x, "x")
+    if math.isnan(v):
+        return "–"
+    if math.isinf(v):
+        return "∞"
+    return f"{v + 0.0:.4f}"
+
+
+def sci_text(v, digits: int = 3) -> str:
+    """A number (``digits`` significant digits) or a text with every e-notation number written as ×10ⁿ."""
+    s = v if isinstance(v, str) else f"{v:.{digits}g}"
+    return re.sub(r"(\d(?:\.\d+)?)e([+-]\d+)", lambda m: f"{m[1]}×10{str(int(m[2])).translate(_SUP)}", s)
+
+
+def span(lo, hi, fmt: Callable[[float], str] = number, unit: str = "") -> str:
+    """``"lo to hi"`` in ``fmt`` (with ``unit`` after), or one value when both ends read the same."""
+    a, b = fmt(lo), fmt(hi)
+    tail = f" {unit}" if unit else ""
+    return f"{a}{tail}" if a == b else f"{a} to {b}{tail}"
+
+
+def between(lo, hi, fmt: Callable[[float], str] = number, unit: str = "") -> str:
+    """``"between lo and hi"``, or ``"at v"`` when both ends read the same in ``fmt``."""
+    a, b = fmt(lo), fmt(hi)
+    tail = f" {unit}" if unit else ""
+    return f"at {a}{tail}" if a == b else f"between {a} and {b}{tail}"
+
+
+def count(n, noun: str, plural: str | None = None) -> str:
+    """``"no run"``, ``"1 run"``, ``"3 runs"`` (``plural`` defaults to ``noun + "s"``)."""
+    k = int(n)
+    if k != n or k < 0:
+        raise ValueError(f"n must be a count (an integer >= 0); got {n!r}")
+    many = plural or noun + "s"
+    return f"no {noun}" if k == 0 else f"1 {noun}" if k == 1 else f"{k} {many}"
+
+
+def of_total(n, total, noun: str, plural: str | None = None) -> str:
+    """``"none of the 8 optimizers"``, ``"1 of 8 optimizers"``, ``"all 8 optimizers"``, ``"the one optimizer"``."""
+    k, t = int(n), int(total)
+    if t < 1 or not 0 <= k <= t or k != n or t != total:
+        raise ValueError(f"n and total must be counts with 0 <= n <= total and total >= 1; got {n!r} of {total!r}")
+    many = plural or noun + "s"
+    if t == 1:
+        return f"the one {noun}" if k == 1 else f"not the one {noun}"
+    if k == 0:
+        return f"none of the {t} {many}"
+    if k == t:
+        return f"all {t} {many}" if t > 2 else f"both {many}"
+    return f"{k} of {t} {many}"
+
+
+def listing(items: Iterable[str], last: str = "and") -> str:
+    """``"a"``, ``"a and b"``, ``"a, b and c"``; an empty list is refused (a sentence about nothing)."""
+    words = [str(w) for w in items]
+    if not words:
+        raise ValueError("items must not be empty: a list of nothing has no sentence")
+    return words[0] if len(words) == 1 else f"{', '.join(words[:-1])} {last} {words[-1]}"
