@@ -33,8 +33,8 @@ Six layout detectors (issues 12 and 24) report what a reader should not see; eac
   ``hide-input`` or removed by ``remove-input``/``remove-cell`` is not visible;
 - ``small``: visible text whose computed font size is below 11 px, anywhere on the page;
 - ``colon``: a paragraph or list item that ends in ":" with nothing visible after it before the next
-  heading (a sentence announcing a table, list or figure that is not there; hidden cell sources do not
-  count as content);
+  heading, or with only another paragraph of prose after it (a sentence announcing a table, list or
+  figure that is not there; hidden cell sources do not count as content);
 - ``range``: a generated range whose ends read the same ("between 0.070 and 0.070", "5 to 5 %"), in
   the prose (tables are not searched); ``tsompc.prose`` writes ranges that cannot read so.
 
@@ -341,8 +341,8 @@ _LAYOUT_REPORT = r"""() => {
   }
   // (e) colon: a paragraph or list item ending in ":" that nothing visible follows before the next
   // heading or the end of the article (a sentence announcing a list, table or figure that is not there).
-  // Hidden cell sources (their toggles) and empty blocks are not content.
-  const isContent = el => visible(el) && !el.closest("details.hide, .cell_input, summary, .headerlink") &&
+  // Hidden cell sources (their toggles) and empty blocks are not content; code shown to readers is.
+  const isContent = el => visible(el) && !el.closest("details.hide, summary, .headerlink") &&
     (el.textContent.trim() !== "" || el.matches("img, svg, mjx-container, table, figure") || el.querySelector("img, svg, mjx-container"));
   const blocks = Array.from(article.querySelectorAll("p, li, dd")).filter(el => visible(el) && !el.closest("table, details.hide"));
   for (const b of blocks) {
@@ -360,7 +360,10 @@ _LAYOUT_REPORT = r"""() => {
       if (/^H[1-6]$/.test(node.tagName)) { next = null; break; }
       if (node.matches("p, li, table, pre, img, figure, mjx-container, ul, ol, dl, div.math, svg, blockquote") && isContent(node)) { next = node; break; }
     }
-    if (!next) out.push({detector: "colon", key: `${section(b)} ${text.slice(-60)}`, detail: "ends in ':' and nothing follows"});
+    // what a colon announces is a list, table, figure, equation or output, not another paragraph of prose
+    if (!next || (next.matches("p") && !next.closest(".cell_output, .output, li, dd")))
+      out.push({detector: "colon", key: `${section(b)} ${text.slice(-60)}`,
+                detail: next ? "ends in ':' and a paragraph of prose follows" : "ends in ':' and nothing follows"});
   }
   // (f) range: a generated range whose two ends read the same ("between 0.070 and 0.070", "5 to 5 %")
   const RANGE = /(?:^|[^\d./])(\d[\d.,\u2009×⁰¹²³⁴⁵⁶⁷⁸⁹⁻]*)\s*(?:%|s|N m|rad)?\s+(?:and|to)\s+\1(?![\d.,×⁰¹²³⁴⁵⁶⁷⁸⁹⁻])/g;
@@ -571,10 +574,13 @@ assert x == 1, "shown to readers"</pre></div>
 <section id="colon">
   <h2>Dangling</h2>
   <p class="dangling">The checks of this page:</p>
-  <div class="cell_input"><pre>x = 1</pre></div>
+  <details class="hide"><summary><p>Show code cell source</p></summary><div class="cell_input"><pre>x = 1</pre></div></details>
   <h2>Announced</h2>
   <p>The list follows:</p>
   <ul><li>one item</li></ul>
+  <h2>Prose after</h2>
+  <p>The replay agrees within the tolerance:</p>
+  <p>The statements of the text hold.</p>
 </section>
 </article></main></body></html>
 """
@@ -592,11 +598,12 @@ def test_the_layout_detectors_catch_broken_pages(site, browser):
         ("wide", "#wide div.output.text_html"), ("wide", "#wide div.own-box"),
         ("assert", 'assert x == 1, "shown to readers"'),
         ("small", "#text p.tiny"), ("colon", "#colon The checks of this page:"),
+        ("colon", "#colon The replay agrees within the tolerance:"),
         ("range", "#text 0.070 and 0.070"), ("range", "#text 5 to 5")]), "\n".join(f"{f['detector']}: {f['key']} ({f['detail']})" for f in layout)
     # the comparison with the known list: a new finding and a fixed entry both fail
     known = {"_layout.html": {"wide": {"#wide div.too-wide": 1, "#wide div.clipping": 1,
                                        "#wide div.output.text_html": 1, "#wide div.own-box": 1},
-                              "colon": {"#colon The checks of this page:": 1},
+                              "colon": {"#colon The checks of this page:": 1, "#colon The replay agrees within the tolerance:": 1},
                               "range": {"#text 0.070 and 0.070": 1, "#text 5 to 5": 1},
                               "caption": {"#figures img": 1, "#figures figure#fig-empty": 1},
                               "assert": {'assert x == 1, "shown to readers"': 1},
