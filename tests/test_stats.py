@@ -178,3 +178,14 @@ def test_rank_anova_needs_a_balanced_design():
     with pytest.raises(ValueError, match="rank_anova needs a balanced design: the same number of runs for every "
                                          "first and second"):
         rank_anova([1.0, 2.0, 3.0], ["a", "a", "b"], ["x", "x", "x"])
+
+
+def test_lowest_median_picks_one_way_for_every_study():
+    """The variant picker of the fair, authority and robot studies: lowest median, inf worst, ties to the order."""
+    from tsompc.stats import lowest, lowest_median
+    best, med = lowest_median({"clip": [3.0, 1.0, 2.0], "scale": [np.inf, 0.5, np.inf]}, ("clip", "scale"))
+    assert best == "clip" and med == {"clip": 2.0, "scale": np.inf}
+    assert lowest({"scale": 1.0, "clip": 1.0}, ("clip", "scale")) == "clip"
+    assert lowest({"scale": 1.0, "clip": 1.0}, ("scale", "clip")) == "scale"
+    with pytest.raises(ValueError, match="medians must not be empty"):
+        lowest({}, ("clip",))

@@ -30,7 +30,7 @@ import pandas as pd
 
 from .fair import (COVERING_HORIZON, FAIR_PROTOCOL, VARIANTS, _level, bang_bang_time, best_variants,
                    controller_effect, covering_needed, covering_step)
-from .stats import holm, inf_quantile
+from .stats import holm, inf_quantile, lowest
 from .prose import listing, span
 
 __all__ = ["LEVELS", "SWEEP_OPTIMIZERS", "SWEEP_SEEDS", "FEW_SAMPLES", "level_table", "sweep_runs",
@@ -97,8 +97,8 @@ def family_summary(runs: pd.DataFrame) -> pd.DataFrame:
     cells = variant_summary(runs)
     rows = []
     for (k, u, c), g in cells.groupby(["objective", "u_max", "controller"], sort=True):
-        order = g.assign(_i=g["variant"].map(VARIANTS[c].index)).sort_values(["median", "_i"])
-        top = order.iloc[0]
+        best = lowest(dict(zip(g["variant"], g["median"])), VARIANTS[c])
+        top = g[g["variant"] == best].iloc[0]
         rows.append({"objective": k, "u_max": float(u), "controller": c, "variant": top["variant"],
                      "median": float(top["median"]), "best": float(g["best"].min()),
                      "u_l2": float(top["u_l2"]), "u_peak": float(top["u_peak"])})

@@ -60,7 +60,7 @@ from ._validation import bounded_positive, positive_int, positive_scalar
 from .protocol import CTC_PARAMETERS, MPC_PARAMETERS, Protocol, closed_loop, config_id, demerit
 from .metrics import error_indices
 from .names import FAIR_OBJECTIVES, FAIR_VARIANTS
-from .stats import inf_quantile
+from .stats import inf_quantile, lowest_median
 from .study import STUDY_CONTROLLERS, STUDY_OPTIMIZERS, _choice, recorded_run
 from .trajectories import step
 
@@ -391,9 +391,8 @@ def best_variants(runs: pd.DataFrame) -> pd.DataFrame:
     median and how many variants were run."""
     rows = []
     for (u, k, o, c), g in runs.groupby(["u_max", "objective", "optimizer", "controller"], sort=False):
-        med = {v: inf_quantile(g.loc[g["variant"] == v, "value"].fillna(np.inf).to_numpy(float), 0.5)
-               for v in VARIANTS[c] if (g["variant"] == v).any()}
-        best = min(med, key=lambda v: (med[v], VARIANTS[c].index(v)))
+        best, med = lowest_median({v: g.loc[g["variant"] == v, "value"].fillna(np.inf).to_numpy(float)
+                                   for v in VARIANTS[c] if (g["variant"] == v).any()}, VARIANTS[c])
         rows.append({"u_max": u, "objective": k, "optimizer": o, "controller": c, "variant": best,
                      "median": med[best], "variants": len(med)})
     return pd.DataFrame(rows)

@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ._validation import positive_int
+from .prose import sci
 from .robustness import ROBUSTNESS_CONTROLLERS, _controllers, inertia_scale, surface_matrix
 
 __all__ = ["BOOK_STYLE", "BODY_FONT_PX", "COLUMN_PX", "FIGURE_DPI", "FIGURE_WIDTH", "FONT_PT", "MAX_PANELS_PER_ROW",
@@ -178,17 +179,9 @@ def _default_format(v) -> str:
         if 1e4 <= abs(v) < 1e6:
             return f"{v:,.0f}".replace(",", "\u2009")
         if v != 0 and not (1e-3 <= abs(v) < 1e6):
-            m, e = f"{v:.3e}".split("e")
-            return f"{m}×10{_superscript(int(e))}"
+            return sci(v, 3)
         return f"{v:.4g}"
     return str(v)
-
-
-_SUP = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-
-
-def _superscript(n: int) -> str:
-    return str(n).translate(_SUP)
 
 
 #: Text columns with values longer than this (and a space in one of them) wrap by default in show_table.

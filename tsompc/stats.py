@@ -89,6 +89,22 @@ def inf_quantile(values, q) -> float:
     return float(v[lo] + (h - lo) * (v[hi] - v[lo]))
 
 
+def lowest_median(samples, order) -> tuple[str, dict]:
+    """The key of ``samples`` (key -> values, inf the worst) with the lowest :func:`inf_quantile` median,
+    ties to the first in ``order``; and every key's median.  The one rule by which the fair study, the
+    authority sweep and the robot study pick a family's best variant."""
+    medians = {k: inf_quantile(v, 0.5) for k, v in samples.items()}
+    return lowest(medians, order), medians
+
+
+def lowest(medians, order) -> str:
+    """The key of ``medians`` (key -> median) with the lowest value, ties to the first in ``order``."""
+    if not medians:
+        raise ValueError("medians must not be empty")
+    rank = list(order)
+    return min(medians, key=lambda k: (medians[k], rank.index(k)))
+
+
 def mann_whitney_p(x, y) -> float:
     """Two-sided Mann-Whitney U p-value (asymptotic, tie-corrected) of two samples, inf the worst value.
 

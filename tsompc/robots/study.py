@@ -697,13 +697,12 @@ def chosen_bounds(robot: str, kind: str, bound_params: str) -> list[str]:
 def best_variant_runs(runs: pd.DataFrame) -> pd.DataFrame:
     """The runs of each (robot, controller, optimizer)'s best variant: the lowest median FoD (a run without
     a feasible design counts as inf; ties to the first of :data:`ROBOT_VARIANTS`)."""
-    from ..stats import inf_quantile
+    from ..stats import lowest_median
 
     keep = []
     for (r, c, o), g in runs.groupby(["robot", "controller", "optimizer"], sort=False):
-        med = {v: inf_quantile(_fod_or_inf(g[g["variant"] == v]).to_numpy(float), 0.5) for v in ROBOT_VARIANTS[c]
-               if (g["variant"] == v).any()}
-        best = min(med, key=lambda v: (med[v], ROBOT_VARIANTS[c].index(v)))
+        best, _ = lowest_median({v: _fod_or_inf(g[g["variant"] == v]).to_numpy(float) for v in ROBOT_VARIANTS[c]
+                                 if (g["variant"] == v).any()}, ROBOT_VARIANTS[c])
         keep.append(g[g["variant"] == best])
     return pd.concat(keep) if keep else runs.iloc[:0]
 
