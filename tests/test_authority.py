@@ -94,12 +94,13 @@ def test_the_generated_sentences_read_in_their_degenerate_cases():
     assert A.level_sentence(one, "itae") == "the MPC wins at 500 N m (its median ITAE 5 to 10 % below the best CTC's)"
     assert A.best_level_sentence(one, "itae") == "the MPC's at 500 N m (by 10 % of the median ITAE)"
     ties = _facts({500.0: "tie", 5.0: "tie"})
-    assert A.level_sentence(ties, "itae") == "they tie within the seeds' spread at 500 and 5 N m"
-    assert A.best_level_sentence(ties, "fod") == "a tie at 500 and 5 N m"
-    assert A.short_answer(ties) == "they tie at 500 and 5 N m (ITAE, best tuned forms; 4 samples a step at 500 N m)"
-    assert A.short_answer(_facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"})).startswith(
-        "the MPC wins at 500 N m, the CTC wins at 5 N m and they tie at 1 N m (")
+    assert A.level_sentence(ties, "itae") == "neither optimizer finds a significant difference at 500 and 5 N m"
+    assert A.best_level_sentence(ties, "fod") == "no significant difference at 500 and 5 N m"
+    assert A.short_answer(ties) == ("the best-tuned forms' time-weighted absolute error favours neither "
+                                    "significantly at 500 and 5 N m (a step takes 4 samples at 500 N m)")
+    assert A.short_answer(_facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"})).endswith(
+        "favours the MPC at 500 N m, the CTC at 5 N m and neither significantly at 1 N m (a step takes 4 samples at 500 N m)")
     mixed = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "mixed"}, ratios={500.0: (0.9, 0.95), 5.0: (1.2, 1.3), 1.0: (0.8, 1.2)})
     text = A.level_sentence(mixed, "itae")
     assert text.startswith("the MPC wins at 500 N m") and "the CTC wins at 5 N m (the MPC's median ITAE 20 to 30 % above" in text
-    assert text.endswith("the two optimizers disagree at 1 N m") and "0 to 0" not in text
+    assert text.endswith("only one of the two optimizers finds a significant difference at 1 N m") and "0 to 0" not in text

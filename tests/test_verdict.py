@@ -129,3 +129,17 @@ def test_robots_sentence_reads_in_its_degenerate_cases():
     assert mixed.startswith("Does it carry over") and "On the UR5 (3 and 6 joints)" in mixed
     with pytest.raises(ValueError, match="rob must hold"):
         verdict.robots_sentence({})
+
+
+def test_the_grades_that_a_reading_could_touch_are_computed_from_it():
+    """§4.1's ordering holds under every reading whose MPC settles (the 32 others are the diverging literal
+    pseudo-inverse of Eq 3); Table 2's MPC is lowest under both ITSE readings, so neither grade rests on a
+    reading chosen on its numbers; §5's R verdict is about two samples of FoD, so the sampled-time
+    convention could touch it (moderate, not strong)."""
+    f = verdict.facts()
+    assert f["ordering_readings"] == {"holds": 96, "settles": 96, "total": 128}
+    assert f["t2_itse_lowest_both"]
+    grades = verdict.claims_table().set_index("claim")["confidence"].str.split(":").str[0]
+    assert grades["§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC"] == "strong"
+    assert grades["§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE, ITSE"] == "moderate"
+    assert grades["§5: the smaller the torque weight R, the better"] == "moderate"

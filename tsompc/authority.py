@@ -31,7 +31,7 @@ import pandas as pd
 from .fair import (COVERING_HORIZON, FAIR_PROTOCOL, VARIANTS, _level, bang_bang_time, best_variants,
                    controller_effect, covering_needed, covering_step)
 from .stats import holm, inf_quantile, lowest
-from .prose import listing, span
+from .prose import listing, of_total, span
 
 __all__ = ["LEVELS", "SWEEP_OPTIMIZERS", "SWEEP_SEEDS", "FEW_SAMPLES", "level_table", "sweep_runs",
            "variant_summary", "family_summary", "verdict", "best_cells", "level_verdicts", "answer_facts", "level_sentence",
@@ -246,8 +246,9 @@ def level_sentence(f: dict, objective: str) -> str:
     """Where each family wins under ``objective``, by how much, and where it is a tie, from :func:`answer_facts`."""
     levels = f["levels"][objective]
     parts = []
-    for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"), ("tie", "they tie within the seeds' spread"),
-                        ("mixed", "the two optimizers disagree")):
+    for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"),
+                        ("tie", "neither optimizer finds a significant difference"),
+                        ("mixed", "only one of the two optimizers finds a significant difference")):
         us = [u for u, v in levels.items() if v["answer"] == answer]
         if not us:
             continue
@@ -266,7 +267,7 @@ def best_level_sentence(f: dict, objective: str) -> str:
     ``objective``, by how much (the ITAE's median ratio, Eq 9's median difference), and where it is a tie."""
     levels = f["best_levels"][objective]
     parts = []
-    for answer, say in (("MPC", "the MPC's"), ("CTC", "the CTC's"), ("tie", "a tie")):
+    for answer, say in (("MPC", "the MPC's"), ("CTC", "the CTC's"), ("tie", "no significant difference")):
         us = [u for u, v in levels.items() if v["answer"] == answer]
         if not us:
             continue
@@ -288,7 +289,6 @@ def answer_sentence(f: dict) -> str:
     """The book's answer in a few sentences with their conditions (the fair chapter's and the front page's)."""
     few = f["few_sample"]
     cells = f["itae_best_cells"]
-    close = cells["ctc"] / cells["mpc"] - 1.0
     from .names import OPTIMIZER_NAMES
 
     best = f["best_levels"]["itae"]
@@ -297,20 +297,23 @@ def answer_sentence(f: dict) -> str:
     side = ""
     if below and lower == below:
         gaps = [best[u]["ratio"] - 1.0 for u in below]
-        side = (f" (below 500 N m the best CTC cell's median ITAE is the lower at every limit, by "
-                f"{_range(min(gaps), max(gaps))} %)")
+        side = (f" (below 500 N m the best CTC cell's median ITAE is the lower at every limit, significant or "
+                f"not, by {_range(min(gaps), max(gaps))} %)")
     out = (f"At the same actuator the answer depends on the actuator's authority and on the tuner. With each family "
            f"in its best tuned form (the optimizer and variant of lowest median), the ITAE's verdict is "
            f"{best_level_sentence(f, 'itae')}{side}; per optimizer, against its best CTC variant, "
            f"{level_sentence(f, 'itae')}. At 500 N m, where the fastest step takes {f['samples'][500.0]:.0f} samples "
            f"(the few-sample regime, with {_levels_text([u for u in few if u != 500.0])}), the MPC is significantly "
-           f"better with {f['best']['itae']['mpc_better']} of {f['best']['itae']['n']} optimizers under the ITAE "
-           f"(against the plain CTC with {f['plain']['itae']['mpc_better']} of {f['plain']['itae']['n']}), but the best "
-           f"CTC cell ({OPTIMIZER_NAMES.get(cells['ctc_optimizer'], cells['ctc_optimizer'])}, "
-           f"{SHORT_NAMES[cells['ctc_variant']]} CTC) has a median ITAE {100 * abs(close):.1f} % "
-           + ("above" if close > 0 else "below") + " the best MPC cell's, and the MPC spends "
-           f"{f['energy_vs_scale']['itae']:.2f} times the scaled CTC's energy (the {f['energy_vs_clip']['itae']:.1f} "
-           f"times of the plain CTC's is the clip's). Under Eq 9, which counts whole samples, the best tuned forms' "
+           f"better with {of_total(f['best']['itae']['mpc_better'], f['best']['itae']['n'], 'optimizer')} under the "
+           f"ITAE (against the plain CTC with "
+           f"{of_total(f['plain']['itae']['mpc_better'], f['plain']['itae']['n'], 'optimizer')}), but the best MPC "
+           f"cell's median ITAE is only {100 * abs(1.0 - cells['mpc'] / cells['ctc']):.1f} % "
+           + ("below" if cells["mpc"] < cells["ctc"] else "above") + " the best CTC cell's ("
+           f"{OPTIMIZER_NAMES.get(cells['ctc_optimizer'], cells['ctc_optimizer'])}, "
+           f"{SHORT_NAMES[cells['ctc_variant']]} CTC), and the MPC spends "
+           f"{f['energy_vs_scale']['itae']:.2f} times the energy of the CTC that scales its torque to the limit "
+           f"({f['energy_vs_clip']['itae']:.1f} times that of the CTC that clips each joint, whose clipping makes it "
+           f"gentle). Under Eq 9, which counts whole samples, the best tuned forms' "
            f"verdict is {best_level_sentence(f, 'fod')}.")
     if "fronts" in f:
         bits = []
@@ -328,13 +331,15 @@ def answer_sentence(f: dict) -> str:
 
 
 def short_answer(f: dict) -> str:
-    """The answer in one clause for the front page's abstract: where each family, in its best tuned cell,
-    wins under the ITAE, and how many samples the step takes at 500 N m, from :func:`answer_facts`."""
+    """The answer in one clause for the front page's abstract: which family, each in its best tuned cell, the
+    ITAE favours at which torque limits, and how many samples the fastest step takes at 500 N m, from
+    :func:`answer_facts`."""
     levels = f["best_levels"]["itae"]
     bits = []
-    for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"), ("tie", "they tie")):
+    for answer, say in (("MPC", "the MPC"), ("CTC", "the CTC"), ("tie", "neither significantly")):
         us = [u for u, v in levels.items() if v["answer"] == answer]
         if us:
             bits.append(f"{say} at {_levels_text(us)}")
-    text = ", ".join(bits[:-1]) + (" and " if len(bits) > 1 else "") + bits[-1] if bits else "no level was compared"
-    return f"{text} (ITAE, best tuned forms; {f['samples'][500.0]:.0f} samples a step at 500 N m)"
+    text = listing(bits) if bits else "no torque limit (none was compared)"
+    return (f"the best-tuned forms' time-weighted absolute error favours {text} (a step takes "
+            f"{f['samples'][500.0]:.0f} samples at 500 N m)")

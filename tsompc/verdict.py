@@ -161,10 +161,17 @@ def _facts(data: str) -> dict:
     f["ctc_ts_min"] = float(ctc[["ts_link1", "ts_link2"]].max(axis=1).min())
     f["mpc_os_max"] = float(t1.loc["TSO-MPC", ["os_link1", "os_link2"]].max())
     f["ctc_os_min"] = float(ctc[["os_link1", "os_link2"]].max(axis=1).min())
+    f["ordering_readings"] = ordering_readings()
     # -- Table 2
     t2 = _read(data, "table2.csv").set_index("controller")
     f["t2_mpc_lowest"] = all(t2[k].idxmin() == "TSO-MPC" for k in _INDICES)
     f["t2_mpc_rel"] = {k: float(t2.loc["TSO-MPC", k] / PAPER_TABLE2["TSO-MPC"][k] - 1) for k in _INDICES}
+    # whether TSO-MPC's ITSE is the lowest under both readings of Eq 10's ITSE (printed designs)
+    from .readings import itse_readings
+
+    itse = itse_readings()
+    f["t2_itse_lowest_both"] = bool(all(g.set_index("controller")["ours"].idxmin() == "TSO-MPC"
+                                        for _, g in itse.groupby("itse")))
     # -- tracking and robustness
     f["tracking_max"] = float(_read(data, "tracking_summary.csv")["max_abs_error"].max())
     rob = _read(data, "robustness_summary.csv")
@@ -246,6 +253,29 @@ def robots_sentence(rob: dict) -> str:
             + (" and the UR5's velocity limits" if ur5 else "") + f", accurate plant)? {out[0].upper()}{out[1:]}.")
 
 
+def ordering_readings() -> dict:
+    """Under how many of the 128 readings of :data:`tsompc.readings.READING_SPACE` the paper's printed TSO-MPC
+    settles sooner and overshoots less, on both links, than every printed CTC (``holds``), of the readings
+    under which its loop settles at all (``settles``; the literal pseudo-inverse of Eq 3 makes it diverge),
+    and of all (``total``): whether the §4.1 ordering depends on a reading the paper leaves open."""
+    from .readings import reading_values
+
+    values = reading_values()
+    values = values[values["point"] == "paper optimum"]
+    holds = settles = total = 0
+    for _, g in values.groupby(list(READING_NAMES), sort=False):
+        total += 1
+        mpc = g["controller"] == "TSO-MPC"
+        ts, os_ = g["quantity"] == "ts", g["quantity"] == "os"
+        mpc_ts = g.loc[mpc & ts, "ours"].to_numpy(float)
+        if not np.isfinite(mpc_ts).all():
+            continue
+        settles += 1
+        holds += bool(mpc_ts.max() < g.loc[~mpc & ts, "ours"].min()
+                      and g.loc[mpc & os_, "ours"].max() < g.loc[~mpc & os_, "ours"].min())
+    return {"holds": holds, "settles": settles, "total": total}
+
+
 def small_r() -> dict:
     """§5's torque weight on the paper's simulator: FoD at R = 0 (``fod_R0``) and at the best R
     (``R_best``, ``fod_R_best``) among the points of the conclusions chapter's sweep around its minimum
@@ -294,32 +324,37 @@ def claims_table(data=DATA) -> pd.DataFrame:
          f"{f['n_numbers']} numbers",
          f"{f['n_match']} of {f['n_numbers']} on the paper's simulator, {f['n_match_accurate']} on the accurate plant",
          "reproduced", E(1, f["n_numbers"], True, True, f"the best of {f['n_readings']} readings, scored on these numbers"),
-         "tuning"),
+         "tuning-readings"),
         ("§4.1: TSO's optimum beats the trial-and-error weights",
          f"FoD {PAPER_TABLE1['TSO-MPC']['fod']} against {PAPER_TRIAL_AND_ERROR['fod']}",
          f"both {f['fod_optimum']:.4f} with sampled times: one plateau",
          "not testable as printed", E(1, 2, False, True, "the paper's times are interpolated, ours sampled"),
-         "errata"),
+         "errata-sampled-optimum"),
         ("§4.1, Table 1 re-tuned: TSO-MPC has the lowest FoD",
          f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f}-{f['paper_ctc_fod'][1]:.3f}",
          f"best {f['mpc_fod_best']:.3f} against {f['ctc_fod_best_min']:.3f}, but "
          f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles",
-         "partly reproduced", E(1, f["mpc_trials"], False, True, "six trials a controller, one root seed"), "tuning"),
+         "partly reproduced", E(1, f["mpc_trials"], False, True, "six trials a controller, one root seed"), "tuning-table1"),
         ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
          f"{ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.0f} % against ≥ "
          f"{min(ts_paper[c] for c in _CTCS):.2f} s, {min(os_worst[c] for c in _CTCS):.1f} %",
          f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
          f"{f['ctc_os_min']:.1f} %", "reproduced",
-         E(2, 2 * n_designs, False, False, "every design, both simulators; at unequal actuators"), "conclusions-settling"),
+         E(2, 2 * n_designs, False, f["ordering_readings"]["holds"] < f["ordering_readings"]["settles"],
+           f"both simulators, {f['ordering_readings']['holds']} of {f['ordering_readings']['settles']} readings "
+           "where the MPC settles"),
+         "conclusions-settling"),
         ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE, ITSE",
          ", ".join(f"{k} {_g3(PAPER_TABLE2['TSO-MPC'][k])}" for k in _INDICES),
          ("lowest on all four" if f["t2_mpc_lowest"] else "not lowest on all four")
          + f", within {100 * max(abs(v) for v in f['t2_mpc_rel'].values()):.1f} % of the paper",
          "reproduced" if f["t2_mpc_lowest"] else "not reproduced",
-         E(1, len(_INDICES) * len(PAPER_TABLE2), False, True, "the ITSE read as the integral of (t e)²"), "setpoint"),
+         E(1, len(_INDICES) * len(PAPER_TABLE2), not f["t2_itse_lowest_both"], not f["t2_itse_lowest_both"],
+           "lowest under both ITSE readings; the paper's simulator only" if f["t2_itse_lowest_both"] else
+           "the ITSE read as the integral of (t e)², the reading chosen on these numbers"), "setpoint-table2"),
         ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
          f"largest error {sci(f['tracking_max'])} rad", "reproduced",
-         E(1, 0, False, False, "no number in the paper to compare"), "trajectory"),
+         E(1, 0, False, False, "no number in the paper to compare"), "trajectory-figure5"),
         ("§4.4: +50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
           f"largest steady-state error {sci(f['plus_ess'])} rad" if f["plus_settle"] else "not all settle"),
@@ -331,7 +366,8 @@ def claims_table(data=DATA) -> pd.DataFrame:
          E(1, 4, False, True, "with the error in the model instead, −50 % settles"), "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
-         "contradicted", E(2, 5, False, False, "deterministic, on both simulators"), "conclusions-small-r"),
+         "contradicted", E(2, 5, False, True, "both simulators, but by ~2 samples' FoD with sampled times"),
+         "conclusions-small-r"),
         ("§5: every algorithm reaches a small steady-state error", "stated",
          f"at most {sci(f['ess_max'])} rad", "reproduced",
          E(2, 2 * n_designs, False, False, "every printed design, both simulators"), "conclusions-ess"),
