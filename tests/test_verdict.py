@@ -143,3 +143,15 @@ def test_the_grades_that_a_reading_could_touch_are_computed_from_it():
     assert grades["§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC"] == "strong"
     assert grades["§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE, ITSE"] == "moderate"
     assert grades["§5: the smaller the torque weight R, the better"] == "moderate"
+
+
+def test_the_front_pages_fair_summary_reads_in_its_degenerate_cases():
+    """One limit compared, no fronts, fronts with two different verdicts: no empty clause, no "1 to 1"."""
+    base = {"best_levels": {"itae": {500.0: {"answer": "MPC"}}}, "samples": {500.0: 4.0},
+            "energy_vs_scale": {"itae": 1.05}}
+    text = verdict.fair_summary(base)
+    assert "favours the MPC at 500 N m (at 500 N m the fastest step takes 4 samples)" in text and "fronts" not in text
+    assert text.endswith("to the limit.")
+    fronts = dict(base, fronts={500.0: {"answer": "depends on the reference"}, 10.0: {"answer": "CTC"}})
+    assert verdict.fair_summary(fronts).endswith(
+        "the hypervolume's verdict changes with the reference point at 500 N m and is the CTC's at 10 N m.")

@@ -379,6 +379,25 @@ def claims_table(data=DATA) -> pd.DataFrame:
     return table
 
 
+def fair_summary(fair: dict) -> str:
+    """The fair chapter's answer in two clauses for the front page, from :func:`tsompc.authority.answer_facts`
+    (the chapter itself states it in full, :func:`tsompc.authority.answer_sentence`)."""
+    from .authority import short_answer
+
+    text = (f"It depends on the actuator's authority: {short_answer(fair)}; at 500 N m, the few-sample regime, "
+            f"the MPC spends {fair['energy_vs_scale']['itae']:.2f} times the energy of the CTC that scales its "
+            "torque to the limit")
+    if "fronts" in fair:
+        say = {"MPC": "is the MPC's", "CTC": "is the CTC's", "tie": "is a tie",
+               "depends on the reference": "changes with the reference point"}
+        by = {}
+        for u, v in fair["fronts"].items():
+            by.setdefault(say[v["answer"]], []).append(u)
+        text += ", and on the four-objective trade-off fronts the hypervolume's verdict " + listing(
+            f"{k} at {listing(f'{u:g}' for u in sorted(us, reverse=True))} N m" for k, us in by.items())
+    return text + "."
+
+
 def beyond(data=DATA) -> dict:
     """One quotable sentence per "beyond the paper" question, keyed by the chapter's MyST label."""
     f = facts(data)
@@ -389,7 +408,7 @@ def beyond(data=DATA) -> dict:
             f"box the MPC is significantly better than the CTC with {pb['mpc_better']} of {pb['n']} optimizers "
             f"({', '.join(o.upper() for o in f['factorial_paper_box_better'])}) and worse with {pb['mpc_worse']}; "
             f"searched on a log scale it is better with {lb['mpc_better']} of {lb['n']}: the box, not TSO, decides."),
-        "chapter-fair": "Is the MPC better at the same actuator, in boxes that bind neither? " + f["fair_sentence"],
+        "chapter-fair": "Is the MPC better at the same actuator, in boxes that bind neither? " + fair_summary(f["fair"]),
         "chapter-robots": robots_sentence(f["robots"]),
         "chapter-nmpc": (
             f"What would the nonlinear MPC that §1 calls too costly cost? IPOPT takes {f['nmpc_ratio']:.0f} times "
