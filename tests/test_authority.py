@@ -97,9 +97,9 @@ def test_the_generated_sentences_read_in_their_degenerate_cases():
     assert A.level_sentence(ties, "itae") == "neither optimizer finds a significant difference at 500 and 5 N m"
     assert A.best_level_sentence(ties, "fod") == "no significant difference at 500 and 5 N m"
     assert A.short_answer(ties) == ("the best-tuned forms' time-weighted absolute error favours neither "
-                                    "significantly at 500 and 5 N m (at 500 N m the fastest step takes 4 samples)")
+                                    "significantly at 500 and 5 N m (the fastest step: 4 samples at 500 N m)")
     assert A.short_answer(_facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"})).endswith(
-        "favours the MPC at 500 N m, the CTC at 5 N m and neither significantly at 1 N m (at 500 N m the fastest step takes 4 samples)")
+        "favours the MPC at 500 N m, the CTC at 5 N m and neither significantly at 1 N m (the fastest step: 4 samples at 500 N m)")
     mixed = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "mixed"}, ratios={500.0: (0.9, 0.95), 5.0: (1.2, 1.3), 1.0: (0.8, 1.2)})
     text = A.level_sentence(mixed, "itae")
     assert text.startswith("the MPC wins at 500 N m") and "the CTC wins at 5 N m (the MPC's median ITAE 20 to 30 % above" in text

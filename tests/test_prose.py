@@ -23,6 +23,9 @@ def test_fod_sci_number():
     assert prose.fod(0.07) == "0.0700" and prose.fod(math.inf) == "∞" and prose.fod(-0.0) == "0.0000"
     assert prose.sci(7.12e-5) == "7.1×10⁻⁵" and prose.sci(0) == "0" and prose.sci(2.5e3, 2) == "2.50×10³"
     assert prose.number(0.0123) == "0.0123" and prose.number(2e-15, tiny=1e-12) == "0"
+    assert prose.number(0.56, zeros=True) == "0.560" and prose.number(100.0, zeros=True) == "100"
+    assert prose.number(0.03, zeros=True) == "0.0300" and prose.number(0.56) == "0.56"
+    assert prose.number(1234.4) == "1234" and prose.number(-999.0, 2) == "-999" and prose.number(99.5, 2) == "100"
     assert prose.number(12345.0) == "1.23×10⁴" and prose.number(math.nan) == "–" and prose.number(-math.inf) == "−∞"
     assert prose.sci_text("1.5e-07 ± 2e+03") == "1.5×10⁻⁷ ± 2×10³" and prose.sci_text(1.23e-8) == "1.23×10⁻⁸"
     with pytest.raises(ValueError, match="x must be a real number"):
@@ -57,3 +60,13 @@ def test_listing():
     assert prose.listing(["a", "b", "c"], last="or") == "a, b or c"
     with pytest.raises(ValueError, match="must not be empty"):
         prose.listing([])
+
+
+def test_bound_never_reads_below_its_value():
+    assert prose.bound(5.33e-4) == "5.4×10⁻⁴" and prose.bound(5.3e-4) == "5.3×10⁻⁴" and prose.bound(0.0123) == "0.013"
+    assert prose.bound(0.0) == "0" and prose.bound(99.2) == "100"
+    for x in np.geomspace(1e-9, 1e3, 200):
+        text = prose.bound(x)
+        m, _, e = text.partition("×10")
+        value = float(m) * 10.0 ** int(e.translate(str.maketrans("⁻⁰¹²³⁴⁵⁶⁷⁸⁹", "-0123456789"))) if e else float(m)
+        assert value >= x * (1 - 1e-12), (x, text)

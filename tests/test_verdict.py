@@ -94,8 +94,12 @@ def test_every_grade_follows_the_rule():
     assert ((grades == "none") == (table["verdict"] == "not testable as printed")).all()
     by_claim = dict(zip(table["claim"], grades))
     assert by_claim["§4.1, Table 1 as a whole"] == "weak"                    # a reading chosen on these numbers
-    assert by_claim["§4.1, Table 1: the CTC overshoots of the printed gains"] == "strong"
-    assert by_claim["§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12"] == "weak"   # no number to compare
+    # the overshoots match to 10⁻⁴, but only on the Euler plant, a reading chosen on Table 1
+    assert by_claim["§4.1, Table 1: the CTC overshoots of the printed gains"] == "weak"
+    # a claim shown only in a figure is graded on the numbers of ours it rests on: two joints' errors, weak;
+    # the §4.4 rows rest on four runs each
+    assert by_claim["§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12"] == "weak"
+    assert by_claim["§4.4: +50 % mass or length errors leave an ignorable steady-state error"] == "moderate"
 
 
 def test_sci():
@@ -150,7 +154,7 @@ def test_the_front_pages_fair_summary_reads_in_its_degenerate_cases():
     base = {"best_levels": {"itae": {500.0: {"answer": "MPC"}}}, "samples": {500.0: 4.0},
             "energy_vs_scale": {"itae": 1.05}}
     text = verdict.fair_summary(base)
-    assert "favours the MPC at 500 N m (at 500 N m the fastest step takes 4 samples)" in text and "fronts" not in text
+    assert "favours the MPC at 500 N m (the fastest step: 4 samples at 500 N m)" in text and "fronts" not in text
     assert text.endswith("to the limit.")
     fronts = dict(base, fronts={500.0: {"answer": "depends on the reference"}, 10.0: {"answer": "CTC"}})
     assert verdict.fair_summary(fronts).endswith(

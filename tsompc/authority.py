@@ -341,5 +341,5 @@ def short_answer(f: dict) -> str:
         if us:
             bits.append(f"{say} at {_levels_text(us)}")
     text = listing(bits) if bits else "no torque limit (none was compared)"
-    return (f"the best-tuned forms' time-weighted absolute error favours {text} (at 500 N m the fastest step "
-            f"takes {f['samples'][500.0]:.0f} samples)")
+    return (f"the best-tuned forms' time-weighted absolute error favours {text} (the fastest step: "
+            f"{f['samples'][500.0]:.0f} samples at 500 N m)")

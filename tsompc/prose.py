@@ -7,6 +7,7 @@ One home for each kind of number the book prints (issue 24):
   30 + 30 runs resolves no smaller value that matters), never e-notation;
 - :func:`fod` -- a figure of demerit (Eq 9): four decimals, ``"∞"`` for a design that never settles;
 - :func:`sci` -- a small or large quantity: ``7.1×10⁻⁵``, never e-notation;
+- :func:`bound` -- an upper bound for "within ...": rounded up, never below the value;
 - :func:`number` -- any other quantity: ``digits`` significant digits inside [10⁻³, 10⁴), :func:`sci` outside,
   ``"0"`` at round-off (below ``tiny``), ``"∞"``;
 - :func:`sci_text` -- a text with numbers in e-notation rewritten as :func:`sci` does.
@@ -57,9 +58,10 @@ def sci(x, digits: int = 1) -> str:
     return f"{m}×10{str(int(e)).translate(_SUP)}"
 
 
-def number(x, digits: int = 3, tiny: float = 0.0) -> str:
+def number(x, digits: int = 3, tiny: float = 0.0, zeros: bool = False) -> str:
     """A quantity for prose: ``digits`` significant digits inside [10⁻³, 10⁴), :func:`sci` outside it,
-    ``"0"`` when ``|x| <= tiny`` (a value at round-off, whose digits depend on the CPU), ``"∞"``, ``"–"`` for NaN."""
+    ``"0"`` when ``|x| <= tiny`` (a value at round-off, whose digits depend on the CPU), ``"∞"``, ``"–"`` for NaN.
+    ``zeros``: keep trailing zeros (``0.560`` beside ``0.202``, numbers compared in one sentence)."""
     v = _real(x, "x")
     if math.isnan(v):
         return "–"
@@ -68,8 +70,22 @@ def number(x, digits: int = 3, tiny: float = 0.0) -> str:
     if v == 0 or abs(v) <= tiny:
         return "0"
     if 1e-3 <= abs(v) < 1e4:
-        return f"{v:.{digits}g}"
+        out = f"{v:#.{digits}g}" if zeros else f"{v:.{digits}g}"
+        if "e" in out:                                    # 1234 or 99.5 at 2 digits: g would write 1.2e+03, 1e+02
+            out = f"{v:.0f}"
+        return out.rstrip(".") if zeros else out
     return sci(v, digits - 1)
+
+
+def bound(x, digits: int = 2) -> str:
+    """An upper bound of ``x`` for "within ..." in prose: ``x`` rounded *up* to ``digits`` significant digits
+    (5.33×10⁻⁴ reads 5.4×10⁻⁴, never a 5.3×10⁻⁴ that the value exceeds), in :func:`number`'s format."""
+    v = _real(x, "x")
+    if not math.isfinite(v) or v <= 0:
+        return number(v, digits)
+    e = math.floor(math.log10(v)) - digits + 1
+    up = math.ceil(round(v / 10.0 ** e, 9)) * 10.0 ** e      # round(): 5.3000000001 is 5.3, not 5.4
+    return number(up, digits)
 
 
 def p_value(p) -> str:

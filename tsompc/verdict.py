@@ -14,10 +14,10 @@ forward-Euler error law of the computed-torque loop); the only typed numbers are
 
 The verdict scale is that of replication reports: *reproduced*, *partly reproduced*, *not
 reproduced*, *contradicted* (our evidence says the opposite under the paper's own conditions), and
-*not testable as printed* (the paper gives no number, or none our measurement can resolve). The
+*not testable as printed* (the claim as printed cannot be decided by our measurement). The
 confidence of a verdict follows one rule from recorded attributes of its evidence (:class:`Evidence`,
 :func:`grade`, :data:`GRADING_RULE`): *weak* when a reading was chosen to fit the same numbers it is
-scored on, or fewer than three numbers are compared; otherwise *strong* when two or more independent
+scored on, or fewer than three numbers are compared (the paper's, or ours where it shows only a figure); otherwise *strong* when two or more independent
 lines agree and no open reading or convention of the paper could turn the verdict; *moderate* else.
 Equations and errata are not graded as results (the errata page holds them).
 """
@@ -45,7 +45,7 @@ VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "contradicted",
 CONFIDENCES = ("strong", "moderate", "weak")
 #: The grading rule, in words (the front page quotes it; :func:`grade` applies it).
 GRADING_RULE = ("weak: a reading of the paper was chosen to fit the same numbers it is scored on, or fewer than "
-                "three numbers are compared; strong: otherwise, when two or more independent lines of evidence "
+                "three numbers are compared (the paper's, or ours where the paper shows only a figure); strong: otherwise, when two or more independent lines of evidence "
                 "agree and no open reading or convention of the paper could turn the verdict; moderate: "
                 "otherwise. A claim the book cannot test as printed gets no grade.")
 
@@ -173,7 +173,9 @@ def _facts(data: str) -> dict:
     f["t2_itse_lowest_both"] = bool(all(g.set_index("controller")["ours"].idxmin() == "TSO-MPC"
                                         for _, g in itse.groupby("itse")))
     # -- tracking and robustness
-    f["tracking_max"] = float(_read(data, "tracking_summary.csv")["max_abs_error"].max())
+    tracking = _read(data, "tracking_summary.csv")
+    f["tracking_max"] = float(tracking["max_abs_error"].max())
+    f["tracking_n"] = len(tracking)                       # the errors measured (designs, simulators, joints)
     rob = _read(data, "robustness_summary.csv")
     plus, minus = rob[rob["error"] > 0], rob[rob["error"] < 0]
     f["plus_settle"] = bool(np.isfinite(plus["step_fod"]).all())
@@ -298,7 +300,7 @@ def _pct(x: float) -> str:
 
 
 def _g3(x: float) -> str:
-    return number(x, 3)
+    return number(x, 3, zeros=True)
 
 
 def claims_table(data=DATA) -> pd.DataFrame:
@@ -318,7 +320,7 @@ def claims_table(data=DATA) -> pd.DataFrame:
         ("§4.1, Table 1: the CTC overshoots of the printed gains",
          f"{min(os_paper):.2f}-{max(os_paper):.2f} %",
          f"all ten within {sci(f['os_dev_error_law'], 0)} points, from the Euler error law alone",
-         "reproduced", E(2, len(os_paper), False, False, "a closed form of the loop and the simulator agree"),
+         "reproduced", E(2, len(os_paper), True, True, "Euler plant chosen on Table 1; all ten to 10⁻⁴"),
          "measures"),
         ("§4.1, Table 1 as a whole",
          f"{f['n_numbers']} numbers",
@@ -334,12 +336,12 @@ def claims_table(data=DATA) -> pd.DataFrame:
          f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f}-{f['paper_ctc_fod'][1]:.3f}",
          f"best {f['mpc_fod_best']:.3f} against {f['ctc_fod_best_min']:.3f}, but "
          f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles",
-         "partly reproduced", E(1, f["mpc_trials"], False, True, "six trials a controller, one root seed"), "tuning-table1"),
+         "partly reproduced", E(1, f["mpc_trials"], True, True, "re-tuned on the reading chosen on Table 1"), "tuning-table1"),
         ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
          f"{ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.0f} % against ≥ "
-         f"{min(ts_paper[c] for c in _CTCS):.2f} s, {min(os_worst[c] for c in _CTCS):.1f} %",
+         f"{min(ts_paper[c] for c in _CTCS):.2f} s, ≥ {min(os_worst[c] for c in _CTCS):.1f} %",
          f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
-         f"{f['ctc_os_min']:.1f} %", "reproduced",
+         f"≥ {f['ctc_os_min']:.1f} %", "reproduced",
          E(2, 2 * n_designs, False, f["ordering_readings"]["holds"] < f["ordering_readings"]["settles"],
            f"both simulators, {f['ordering_readings']['holds']} of {f['ordering_readings']['settles']} readings "
            "where the MPC settles"),
@@ -354,16 +356,16 @@ def claims_table(data=DATA) -> pd.DataFrame:
            "the ITSE read as the integral of (t e)², the reading chosen on these numbers"), "setpoint-table2"),
         ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
          f"largest error {sci(f['tracking_max'])} rad", "reproduced",
-         E(1, 0, False, False, "no number in the paper to compare"), "trajectory-figure5"),
+         E(1, f["tracking_n"], False, False, "figures only; the TSO-MPC's error on each joint"), "trajectory-figure5"),
         ("§4.4: +50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
           f"largest steady-state error {sci(f['plus_ess'])} rad" if f["plus_settle"] else "not all settle"),
          "reproduced" if f["plus_settle"] else "not reproduced",
-         E(1, 4, False, True, "with the error in the model, +50 % length diverges"), "robustness-verdict"),
+         E(1, 4, False, True, "figures only; +50 % length in the model diverges"), "robustness-verdict"),
         ("§4.4: −50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'}; "
          f"trajectory errors up to {f['minus_fourier_max']:.1f} rad", minus,
-         E(1, 4, False, True, "with the error in the model instead, −50 % settles"), "robustness-verdict"),
+         E(1, 4, False, True, "figures only; −50 % in the model instead settles"), "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
          "contradicted", E(2, 5, False, True, "both simulators, but by ~2 samples' FoD with sampled times"),
