@@ -118,14 +118,14 @@ def test_a_book_figure_saved_tight_fits_the_column(tmp_path):
 
 
 def test_show_table_formats_names_and_hides_the_index():
-    frame = pd.DataFrame({"fod": [0.0123, 1.2e-5, np.inf, np.nan], "runs": [1, 20000, 3, 4],
+    frame = pd.DataFrame({"fod": [0.0123, 1.2e-5, np.inf, np.nan], "runs": [1, 20000, 1257, 4],
                           "reason": ["the loop stopped on a QP failure at the first sample", "b", "c", "d"]},
                          index=pd.Index(["TSO", "GWO", "HHO", "SBO"], name="optimizer"))
     frame.columns.name = "quantity"                              # would make pandas' second header row
     t = show_table(frame, formats={"fod": "{:.3f}"}, names={"fod": "FoD", "optimizer": "Optimizer"}, index=True)
     assert t.text.columns.tolist() == ["Optimizer", "FoD", "runs", "reason"]
     assert t.text["FoD"].tolist() == ["0.012", "0.000", "∞", "–"]
-    assert t.text["runs"].tolist() == ["1", "20\u2009000", "3", "4"]
+    assert t.text["runs"].tolist() == ["1", "20\u2009000", "1257", "4"]     # four digits stay whole
     html = t._repr_html_()
     assert html.count("<tr>") == 5 and "index_name" not in html and "row_heading" not in html   # one header row
     assert 'class="dataframe tsompc-table"' in html and "tsompc-wrap" in html and "tsompc-num" in html

@@ -70,3 +70,24 @@ def test_bound_never_reads_below_its_value():
         m, _, e = text.partition("×10")
         value = float(m) * 10.0 ** int(e.translate(str.maketrans("⁻⁰¹²³⁴⁵⁶⁷⁸⁹", "-0123456789"))) if e else float(m)
         assert value >= x * (1 - 1e-12), (x, text)
+
+
+def test_below_bounds_round_off_by_its_order():
+    assert prose.below(4.4e-16) == "below 10⁻¹⁵"
+    assert prose.below(-4.4e-11) == "below 10⁻¹⁰"
+    assert prose.below(1e-10) == "below 10⁻⁹"           # a power of ten is not below itself
+    assert prose.below(0.0) == "exactly 0"
+    assert prose.below(3.0) == "below 10¹"
+    for x in np.geomspace(1e-17, 1e3, 57):
+        e = int(prose.below(x).removeprefix("below 10").translate(str.maketrans("⁻⁰¹²³⁴⁵⁶⁷⁸⁹", "-0123456789")))
+        assert x < 10.0 ** e <= 10 * x * (1 + 1e-12)
+    with pytest.raises(ValueError, match="x must be finite"):
+        prose.below(math.inf)
+
+
+def test_error_case_one_format_for_a_parameter_error():
+    assert [prose.error_case(e) for e in (0.0, 0.5, -0.5, -0.3, 0.025)] == [
+        "nominal", "+50 %", "−50 %", "−30 %", "+2.5 %"]
+    assert prose.error_case(-0.0) == "nominal"
+    with pytest.raises(ValueError, match="e must be a finite fraction"):
+        prose.error_case(math.nan)

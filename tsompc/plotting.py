@@ -171,8 +171,8 @@ def _default_format(v) -> str:
         return "–"
     if isinstance(v, (bool, np.bool_)):
         return "yes" if v else "no"
-    if isinstance(v, (int, np.integer)):
-        return f"{int(v):,}".replace(",", "\u2009")
+    if isinstance(v, (int, np.integer)):           # ISO 80000-1: a four-digit number is not split
+        return f"{int(v):,}".replace(",", "\u2009") if abs(int(v)) >= 10_000 else str(int(v))
     if isinstance(v, (float, np.floating)):
         if math.isinf(v):
             return "∞" if v > 0 else "−∞"
@@ -199,7 +199,7 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
         The data, with the code's column names.
     formats : mapping, optional
         Column (code name) -> a format string (``"{:.3f}"``) or a callable returning a string.  Other
-        columns: integers with thin-space thousands, floats to 4 significant digits, very small or large
+        columns: integers with thin-space thousands from 10 000 on (1257, 20 000), floats to 4 significant digits, very small or large
         ones as ``1.234×10⁻⁵`` (never e-notation), NaN as "–", inf as "∞", booleans as yes/no.
     names : mapping, optional
         Column (code name) -> the name shown; other columns keep theirs.

@@ -8,8 +8,10 @@ One home for each kind of number the book prints (issue 24):
 - :func:`fod` -- a figure of demerit (Eq 9): four decimals, ``"∞"`` for a design that never settles;
 - :func:`sci` -- a small or large quantity: ``7.1×10⁻⁵``, never e-notation;
 - :func:`bound` -- an upper bound for "within ...": rounded up, never below the value;
+- :func:`below` -- a value at round-off: ``"below 10⁻¹⁵"`` (the next power of ten up), ``"exactly 0"``;
 - :func:`number` -- any other quantity: ``digits`` significant digits inside [10⁻³, 10⁴), :func:`sci` outside,
   ``"0"`` at round-off (below ``tiny``), ``"∞"``;
+- :func:`error_case` -- a relative parameter error: ``"+50 %"``, ``"−50 %"``, ``"nominal"`` for 0;
 - :func:`sci_text` -- a text with numbers in e-notation rewritten as :func:`sci` does.
 
 And the phrases whose generated forms read as nonsense when two ends meet or a count is 0 or 1:
@@ -88,6 +90,19 @@ def bound(x, digits: int = 2) -> str:
     return number(up, digits)
 
 
+def below(x) -> str:
+    """A value at round-off (a defect, a drift, a difference between two implementations) for prose:
+    ``"below 10ⁿ"``, the smallest power of ten above ``|x|`` (its digits depend on the CPU, its order does
+    not), or ``"exactly 0"``."""
+    v = abs(_real(x, "x"))
+    if not math.isfinite(v):
+        raise ValueError(f"x must be finite to be bounded; got {x!r}")
+    if v == 0:
+        return "exactly 0"
+    e = math.floor(math.log10(v)) + 1
+    return "below 10" + str(e).translate(_SUP)
+
+
 def p_value(p) -> str:
     """A p value: ``"<10⁻⁴"`` below :data:`P_FLOOR`, else two significant digits (``0.031``, ``0.42``, ``1.0``)."""
     v = _real(p, "p")
@@ -108,6 +123,18 @@ def fod(x) -> str:
     if math.isinf(v):
         return "∞"
     return f"{v + 0.0:.4f}"
+
+
+def error_case(e) -> str:
+    """A relative parameter error (a fraction, -0.5 for the plant's -50 %) as the book writes it:
+    ``"+50 %"``, ``"−50 %"`` (a minus sign), ``"+2.5 %"``, and ``"nominal"`` for no error."""
+    v = _real(e, "e")
+    if not math.isfinite(v):
+        raise ValueError(f"e must be a finite fraction; got {e!r}")
+    if v == 0:
+        return "nominal"
+    pct = f"{abs(v) * 100:.4g}"
+    return f"{'+' if v > 0 else '−'}{pct} %"
 
 
 def sci_text(v, digits: int = 3) -> str:
