@@ -285,7 +285,7 @@ def test_a_damaged_validation_file_is_reported_with_its_name(tmp_path):
     path = tmp_path / VALIDATION_FILES["runs"]
     text = path.read_text()
     path.write_text(text[: text.rindex(",", 0, len(text) - 30)])
-    with pytest.raises(ValueError, match=r"optim_validation\.csv: line \d+ is incomplete"):
+    with pytest.raises(ValueError, match=r"optim_validation\.csv: line \d+, the last, has no line end"):
         load_validation(tmp_path)
     shutil.copy(data / VALIDATION_FILES["runs"], path)
     (tmp_path / VALIDATION_FILES["provenance"]).write_text("")

@@ -123,7 +123,7 @@ def test_a_truncated_csv_is_reported_with_its_file_and_line(tmp_path):
     path = tmp_path / "study.csv"
     text = path.read_text()
     path.write_text(text[: text.rindex(",", 0, len(text) - 40)])           # cut inside the last row
-    with pytest.raises(ValueError, match=r"study\.csv: line 3 is incomplete"):
+    with pytest.raises(ValueError, match=r"study\.csv: line 3, the last, has no line end"):
         from tsompc.study import load_runs
         load_runs(path)
     assert _study(tmp_path) == 2
@@ -211,7 +211,8 @@ def test_an_interrupted_write_leaves_no_provenance_vouching_for_the_files(tmp_pa
     write_results(tables, tmp_path, {"what": "first"})
     record = json.loads((tmp_path / "provenance.json").read_text())
     import hashlib
-    assert record["sha256"]["a.csv"] == hashlib.sha256((tmp_path / "a.csv").read_bytes()).hexdigest()
+    assert record["vouches"]["a.csv"]["sha256"] == hashlib.sha256((tmp_path / "a.csv").read_bytes()).hexdigest()
+    assert record["vouches"]["a.csv"]["rows"] == 2 and record["vouches"]["b.csv"]["dtypes"] == {"y": "int"}
     original, calls = runner.atomic_write, []
 
     def dies_on_the_second(path, data):

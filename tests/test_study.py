@@ -5,6 +5,8 @@ book/data/study.csv and study_mirrored.csv are reproduced from their own seeds."
 import functools
 from pathlib import Path
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -308,8 +310,13 @@ def test_a_log_study_has_its_own_files(tmp_path):
     stored = load_runs(tmp_path / "study_log.csv")
     assert set(stored["orientation"]) == {"log"} and len(curves) == 2 * 3
     assert list(stored["seed"]) == [run_seed(5, "random", "ctc", r, "log") for r in range(2)]
+    (tmp_path / "study_log.csv").write_bytes((tmp_path / "study_mirrored.csv").read_bytes())
+    with pytest.raises(ValueError, match=r"study_log\.csv: its SHA-256 differs from the one its provenance "
+                                         r"study_log_provenance\.json vouches for"):
+        run_study(TINY, out=tmp_path, orientation="log", **kw)
+    provenance = tmp_path / "study_log_provenance.json"          # a provenance of an older version: no vouches
+    provenance.write_text(json.dumps({k: v for k, v in json.loads(provenance.read_text()).items() if k != "vouches"}))
     with pytest.raises(ValueError, match="is not a study of orientation 'log'"):
-        (tmp_path / "study_log.csv").write_bytes((tmp_path / "study_mirrored.csv").read_bytes())
         run_study(TINY, out=tmp_path, orientation="log", **kw)
 
 
@@ -365,8 +372,14 @@ def test_run_study_resumes_without_recomputing(tmp_path, monkeypatch):
     assert calls == [("tso", "ctc", 1)]
     for name in ("study.csv", "study_convergence.csv"):
         assert (c / name).read_bytes() == (tmp_path / "a" / name).read_bytes()
-    # ... and a deleted run row leaves no duplicated curve rows behind
+    # ... a deleted run row is refused: the provenance vouches for four ...
     full.drop(index=0).to_csv(c / "study.csv", index=False, lineterminator="\n")
+    with pytest.raises(ValueError, match=r"study\.csv: 3 rows, but its provenance study_provenance\.json vouches "
+                                         r"for 4: rows were lost or added"):
+        run_study(TINY, out=c, **kw)
+    # ... and under a provenance of an older version (no vouches) it is recomputed, leaving no duplicated curve rows
+    provenance = c / "study_provenance.json"
+    provenance.write_text(json.dumps({k: v for k, v in json.loads(provenance.read_text()).items() if k != "vouches"}))
     calls.clear()
     run_study(TINY, out=c, **kw)
     assert calls == [("tso", "ctc", 0)]
@@ -401,7 +414,8 @@ def test_a_mirrored_study_has_its_own_files_and_resumes(tmp_path):
     pd.testing.assert_frame_equal(more.iloc[:2], mirrored)
     # a plain file cannot pass for a mirrored one
     (tmp_path / "study_mirrored.csv").write_bytes(before)
-    with pytest.raises(ValueError, match="is not a study of orientation 'mirrored'"):
+    with pytest.raises(ValueError, match="is not a study of orientation 'mirrored'|lacks the column 'orientation' "
+                                         "that its provenance study_mirrored_provenance.json vouches for"):
         run_study(TINY, out=tmp_path, orientation="mirrored", **kw)
 
 

@@ -75,33 +75,19 @@ def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", ela
 
 
 def write_results(tables: dict, out: Path, record: dict | None = None) -> list[Path]:
-    """Write each table as ``out/<name>.csv`` (floats at full precision) and ``record`` as
-    ``out/provenance.json``; return the paths.
-
-    Every file is written atomically (:func:`tsompc.runner.atomic_write`).  An old
-    ``provenance.json`` is removed first and the new one written last, with the SHA-256 of each
-    file it vouches for: a run interrupted while writing leaves no record claiming files it did
-    not finish.
-    """
-    import hashlib
-
-    from .runner import atomic_write, prepare_out
+    """Write each table as ``out/<name>.csv`` (floats at full precision) and, last, ``record`` as
+    ``out/provenance.json`` vouching for each file's rows, SHA-256 and column kinds; return the paths
+    (:func:`tsompc.runner.write_tables`: the old provenance deleted first, every file atomic, so a run
+    stopped while writing leaves no record claiming files it did not finish)."""
+    from .runner import atomic_write, prepare_out, write_tables
 
     out = prepare_out(out)
-    if record is not None:
-        (out / "provenance.json").unlink(missing_ok=True)
-    paths, digests = [], {}
-    for name, df in tables.items():
-        path = out / f"{name}.csv"
-        text = df.to_csv(index=False, lineterminator="\n")
-        atomic_write(path, text)
-        digests[path.name] = hashlib.sha256(text.encode()).hexdigest()
-        paths.append(path)
-    if record is not None:
-        path = out / "provenance.json"
-        atomic_write(path, json.dumps({**record, "sha256": digests}, indent=2, sort_keys=True) + "\n")
-        paths.append(path)
-    return paths
+    files = {f"{name}.csv": df for name, df in tables.items()}
+    if record is None:
+        for name, df in files.items():
+            atomic_write(out / name, df.to_csv(index=False, lineterminator="\n"))
+        return [out / name for name in files]
+    return write_tables(out, files, record, "provenance.json")
 
 
 DESCRIPTION = """\
@@ -180,6 +166,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="tune on the paper's simulator (default: Euler plant and model) or on the accurate "
                           "plant (Dormand-Prince, exact ZOH model)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rep.add_argument("--force", action="store_true", help="overwrite the results of another configuration in --out "
+                                                          "(refused by default, before anything is computed)")
     _engine_options(rep, "trials")
 
     st = sub.add_parser("study", help="the factorial study: every optimizer x both controllers, many seeds",
@@ -298,6 +286,8 @@ def _parser() -> argparse.ArgumentParser:
     va.add_argument("--history-every", type=int, default=5, help="store the best value so far at iteration 1 "
                                                                  "and every N-th (default 5)")
     va.add_argument("--no-progress", action="store_true", help="no progress bar")
+    va.add_argument("--force", action="store_true", help="overwrite the validation of other options in --out "
+                                                         "(refused by default, before anything is computed)")
     _engine_options(va, "runs")
     return parser
 
@@ -330,9 +320,9 @@ def main(argv=None) -> int:
 
 
 def _reproduce(args, argv) -> int:
-    from .protocol import Protocol
+    from .protocol import Protocol, config_id
     from .reproduce import reproduce
-    from .runner import prepare_out
+    from .runner import guard_out, prepare_out
 
     changes = {k: v for k, v in (("trials", args.trials), ("n_agents", args.n_agents), ("n_iter", args.n_iter),
                                  ("root_seed", args.seed)) if v is not None}
@@ -340,6 +330,9 @@ def _reproduce(args, argv) -> int:
     if args.simulator == "accurate":
         protocol = protocol.accurate_plant()
     out = prepare_out(args.out)                   # refused now, not after the computation
+    cid = config_id(protocol)
+    guard_out(out, "provenance.json", lambda p: None if p.get("config_id") == cid else
+              f"config_id {p.get('config_id')}, this run {cid}", force=args.force)
     checkout = git_commit()                      # before the results are written
     t0 = time.perf_counter()
     tables = reproduce(protocol, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
@@ -440,7 +433,7 @@ def _validate(args, argv) -> int:
     from .optim.validation import (EXPERIMENTS, VALIDATION_FILES, history_iterations, run_validation,
                                    validation_plan)
     from .reproducibility import platform_record
-    from .runner import atomic_write, installed_distributions, prepare_out
+    from .runner import guard_out, installed_distributions, prepare_out, write_tables
 
     options = {"--seeds": (args.seeds, 1), "--cmaes-seeds": (args.cmaes_seeds, 1),
                "--shifted-seeds": (args.shifted_seeds, 1), "--shift-seed": (args.shift_seed, 0),
@@ -453,6 +446,15 @@ def _validate(args, argv) -> int:
             raise ValueError(f"{name} must be an integer >= {minimum}{why}; got {value}")
     plan = validation_plan(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed)
     out = prepare_out(args.out)                   # refused now, not after the computation
+    options_of = {"protocol": {"d": args.dim, "n_agents": args.n_agents, "n_iter": args.n_iter},
+                  "seeds": {"seeds": args.seeds, "cmaes_seeds": args.cmaes_seeds, "shifted_seeds": args.shifted_seeds},
+                  "shift_seed": args.shift_seed}
+
+    def same(previous):
+        differ = [k for k, v in options_of.items() if previous.get(k) != v]
+        return ", ".join(f"{k} {previous.get(k)} against {options_of[k]}" for k in differ) or None
+
+    guard_out(out, VALIDATION_FILES["provenance"], same, force=args.force)
     checkout = git_commit()                      # before the results are written
     t0 = time.perf_counter()
     runs, history = run_validation(args.seeds, args.cmaes_seeds, args.shifted_seeds, args.shift_seed, d=args.dim,
@@ -497,8 +499,7 @@ def _validate(args, argv) -> int:
         "float_format": "CSV floats are written with Python's repr: float(text) gives the same bits "
                         "(so does pandas.read_csv)",
     }
-    atomic_write(out / VALIDATION_FILES["runs"], runs.to_csv(index=False, lineterminator="\n"))
-    atomic_write(out / VALIDATION_FILES["history"], history.to_csv(index=False, lineterminator="\n"))
-    atomic_write(out / VALIDATION_FILES["provenance"], json.dumps(record, indent=2, sort_keys=True) + "\n")
+    write_tables(out, {VALIDATION_FILES["runs"]: runs, VALIDATION_FILES["history"]: history}, record,
+                 VALIDATION_FILES["provenance"])
     print(f"{len(runs)} runs in {out / VALIDATION_FILES['runs']} ({elapsed:.1f} s)", file=sys.stderr)
     return 0

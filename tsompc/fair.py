@@ -429,7 +429,8 @@ def load_fair(path) -> pd.DataFrame:
     from .runner import read_csv
 
     df = read_csv(path, FAIR_COLUMNS, complete=(*_KEY, "seed", "budget", "tsompc_version"), what="fair-study",
-                  dtype={"bound_params": str, "variant": str}, keep_default_na=True)
+                  key=_KEY, provenance=FAIR_PROVENANCE, dtype={"bound_params": str, "variant": str},
+                  keep_default_na=True)
     df["bound_params"] = df["bound_params"].fillna("")
     df["bound_hit"] = df["bound_hit"].astype(bool)
     df["success"] = df["success"].astype(bool)

@@ -177,7 +177,8 @@ def load_fronts(path) -> pd.DataFrame:
     from .runner import read_csv
 
     return read_csv(path, FRONT_COLUMNS, complete=(*_FRONT_UNIT, "point", "pop_size", "n_gen"),
-                    what="fronts", dtype={"variant": str})[list(FRONT_COLUMNS)]
+                    what="fronts", key=(*_FRONT_UNIT, "point"), provenance=FRONTS_PROVENANCE,
+                    dtype={"variant": str})[list(FRONT_COLUMNS)]
 
 
 def fronts_store(out):

@@ -33,6 +33,7 @@ however it was run: serially, on loky workers, on a dask cluster, in one session
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import fcntl
 import hashlib
 import json
@@ -54,7 +55,8 @@ import pandas as pd
 from .names import BACKENDS
 
 __all__ = ["BACKENDS", "unit_seed", "resolve_jobs", "check_engine", "engine", "execute", "Store", "run_units",
-           "prepare_out", "atomic_write", "read_json", "read_csv", "installed_distributions"]
+           "prepare_out", "atomic_write", "read_json", "read_csv", "installed_distributions", "VOUCHES",
+           "describe_file", "vouches", "unvouched", "write_tables", "guard_out"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -210,23 +212,195 @@ def read_json(path) -> dict:
     return value
 
 
-def read_csv(path, columns, complete=(), what: str = "results", **kwargs) -> pd.DataFrame:
-    """A CSV of ``columns``; ValueError naming the file when it is unreadable, lacks a column, or has
-    an incomplete row (a missing value in a ``complete`` column, as a truncated last line gives)."""
+#: The key of a provenance record under which it vouches for its files: ``{file name: {"rows": n,
+#: "sha256": hex digest of the bytes, "dtypes": {column: "float" | "int" | "bool" | "str"}}}``.
+VOUCHES = "vouches"
+
+_TRUST_DISK = contextvars.ContextVar("tsompc_trust_disk", default=False)
+
+
+@contextlib.contextmanager
+def unvouched():
+    """Within: the checked readers skip the comparison with the provenance's vouches (rows, SHA-256,
+    dtypes) and keep every other check.  Only :class:`Store` uses it, to read its own tables after a
+    merge that was stopped half-way (some tables already new, the provenance still old), which it then
+    completes."""
+    token = _TRUST_DISK.set(True)
+    try:
+        yield
+    finally:
+        _TRUST_DISK.reset(token)
+
+
+def _kind(column: pd.Series) -> str:
+    """The declared kind of a parsed CSV column: float, int, bool (True/False, missing allowed) or str."""
+    if pd.api.types.is_bool_dtype(column):
+        return "bool"
+    if pd.api.types.is_integer_dtype(column):
+        return "int"
+    if pd.api.types.is_float_dtype(column):
+        return "float"
+    values = column.dropna()
+    if len(values) and values.map(lambda v: isinstance(v, (bool, np.bool_))).all():
+        return "bool"
+    return "str"
+
+
+def describe_file(path) -> dict:
+    """What a provenance vouches for of the CSV file ``path``: its rows, SHA-256 and column kinds."""
+    import io
+
+    data = Path(path).read_bytes()
+    frame = pd.read_csv(io.BytesIO(data))
+    return {"rows": len(frame), "sha256": hashlib.sha256(data).hexdigest(),
+            "dtypes": {str(c): _kind(frame[c]) for c in frame.columns}}
+
+
+def vouches(out, files) -> dict:
+    """``{file: describe_file(out / file)}`` for the files of ``files`` that exist."""
+    out = Path(out)
+    return {f: describe_file(out / f) for f in files if (out / f).exists()}
+
+
+def _vouched_entry(path: Path, provenance) -> tuple[dict | None, Path | None]:
+    if provenance is None or _TRUST_DISK.get():
+        return None, None
+    prov = Path(provenance)
+    prov = prov if prov.is_absolute() or prov.parent != Path(".") else path.parent / prov
+    if not prov.exists():
+        return None, prov
+    return read_json(prov).get(VOUCHES, {}).get(path.name), prov
+
+
+def _bad_kind(column: pd.Series, kind: str) -> np.ndarray:
+    """Positions of the values of ``column`` that are not of ``kind`` (missing values pass)."""
+    present = column.notna().to_numpy()
+    if kind in ("float", "int"):
+        if pd.api.types.is_numeric_dtype(column) and not pd.api.types.is_bool_dtype(column):
+            bad = np.zeros(len(column), bool)
+        else:
+            bad = present & pd.to_numeric(column, errors="coerce").isna().to_numpy()
+        if kind == "int" and not bad.any():
+            numbers = pd.to_numeric(column, errors="coerce").to_numpy(float)
+            bad = present & (numbers != np.round(numbers))
+        return bad
+    if kind == "bool":
+        return present & ~column.map(lambda v: isinstance(v, (bool, np.bool_))).to_numpy()
+    return np.zeros(len(column), bool)
+
+
+def read_csv(path, columns, complete=(), what: str = "results", key=None, provenance=None,
+             require_provenance: bool = False, **kwargs) -> pd.DataFrame:
+    """A CSV table of ``columns``, checked before anything reads it; ValueError naming the file and line.
+
+    Checked: the file parses and ends with a line end (a truncated file does not); every line has as
+    many fields as the header (a line cut inside its trailing columns does not); every column of
+    ``columns`` is present; no ``complete`` column has a missing value; no two rows share the ``key``
+    columns.  When the provenance record ``provenance`` (a path, or a file name beside ``path``) vouches
+    for the file (:data:`VOUCHES`): its row count and SHA-256 are the recorded ones, and every value
+    parses as its column's recorded kind (``fod = "abc"`` in a float column is refused at its line).
+    ``require_provenance``: a file without its provenance is refused (the files of a command that writes
+    its provenance last, :func:`write_tables`, and was stopped before it).
+    """
+    import csv
+    import io
+
     path = Path(path)
     try:
-        df = pd.read_csv(path, **kwargs)
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        data = path.read_bytes()
+        text = data.decode()
+    except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not a readable {what} CSV ({exc})") from None
+    if text and not text.endswith("\n"):
+        raise ValueError(f"{path}: line {text.count(chr(10)) + 1}, the last, has no line end: a truncated {what} CSV")
+    reader = csv.reader(io.StringIO(text))
+    header, lines = next(reader, None), []
+    if header is None:
+        raise ValueError(f"{path}: not a readable {what} CSV (an empty file)")
+    for record in reader:
+        if len(record) != len(header):
+            raise ValueError(f"{path}: line {reader.line_num} has {len(record)} of the {len(header)} fields of its "
+                             f"header: a truncated or hand-edited {what} CSV")
+        lines.append(reader.line_num)
+    try:
+        df = pd.read_csv(io.StringIO(text), **kwargs)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable {what} CSV ({exc})") from None
+    lines = np.asarray(lines if len(lines) == len(df) else np.arange(len(df)) + 2)
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise ValueError(f"{path}: not a {what} CSV; it lacks the columns {missing}")
     bad = df[list(complete)].isna().any(axis=1).to_numpy() if len(complete) else np.zeros(len(df), bool)
     if bad.any():
-        line = int(np.flatnonzero(bad)[0]) + 2
+        line = int(lines[np.flatnonzero(bad)[0]])
         raise ValueError(f"{path}: line {line} is incomplete (missing {', '.join(complete)}): a truncated or "
                          "hand-edited file")
+    entry, prov = _vouched_entry(path, provenance)
+    if require_provenance and prov is not None and not prov.exists():
+        raise ValueError(f"{path}: no provenance ({prov.name}) vouches for it: the run that wrote it was stopped "
+                         "before it finished; run the command again")
+    if entry is not None:
+        for c, kind in entry.get("dtypes", {}).items():
+            if c not in df.columns:
+                raise ValueError(f"{path}: lacks the column {c!r} that its provenance {prov.name} vouches for")
+            wrong = _bad_kind(df[c], kind)
+            if wrong.any():
+                i = int(np.flatnonzero(wrong)[0])
+                raise ValueError(f"{path}: line {int(lines[i])}: {c} = {df[c].iloc[i]!r} is not a {kind} value "
+                                 f"(its provenance {prov.name} records the column as {kind})")
+    if key is not None and len(df):
+        key = list(key)
+        dup = df.duplicated(key, keep=False).to_numpy()
+        if dup.any():
+            rows = np.flatnonzero(dup)
+            first = tuple(df[key].iloc[rows[0]])
+            same = [r for r in rows if tuple(df[key].iloc[r]) == first]
+            raise ValueError(f"{path}: line {int(lines[same[1]])} repeats the key {dict(zip(key, first))} of line "
+                             f"{int(lines[same[0]])}: a row stored twice")
+    if entry is not None:
+        if len(df) != entry["rows"]:
+            raise ValueError(f"{path}: {len(df)} rows, but its provenance {prov.name} vouches for {entry['rows']}: "
+                             "rows were lost or added after it was written")
+        if hashlib.sha256(data).hexdigest() != entry["sha256"]:
+            raise ValueError(f"{path}: its SHA-256 differs from the one its provenance {prov.name} vouches for: "
+                             "the file was changed after it was written; rerun the command that wrote it")
     return df
+
+
+def write_tables(out, tables: dict, record: dict, provenance: str) -> list[Path]:
+    """Write ``tables`` (``{file name: DataFrame}``) into ``out`` and, last, the provenance ``record`` that
+    vouches for them (:data:`VOUCHES`); return the paths.
+
+    The old provenance is deleted first and the new one written after every table (each file by an atomic
+    rename), so a run stopped at any step leaves no provenance vouching for files it did not write; the
+    checked readers then refuse the tables (``require_provenance``) until the command is run again, which
+    writes the same bytes.
+    """
+    out = Path(out)
+    (out / provenance).unlink(missing_ok=True)
+    paths = []
+    for name, frame in tables.items():
+        atomic_write(out / name, frame.to_csv(index=False, lineterminator="\n"))
+        paths.append(out / name)
+    record = {**record, VOUCHES: vouches(out, tables)}
+    atomic_write(out / provenance, json.dumps(record, indent=2, sort_keys=True, default=_plain) + "\n")
+    return [*paths, out / provenance]
+
+
+def guard_out(out, provenance: str, same: Callable[[dict], str | None], force: bool = False) -> None:
+    """Refuse, before any computation, to write over another run's results in ``out``.
+
+    ``same(previous record) -> None`` when the provenance ``out/provenance`` is of the run about to start
+    (the same configuration: it is redone, to the same bytes), else the difference in words; ``force``
+    overwrites anyway.  A damaged provenance is refused with its name.
+    """
+    path = Path(out) / provenance
+    if force or not path.exists():
+        return
+    why = same(read_json(path))
+    if why:
+        raise ValueError(f"--out {out} holds the results of another run ({path.name}: {why}); use another --out, "
+                         "or --force to overwrite them")
 
 
 def installed_distributions() -> dict:
@@ -324,12 +498,20 @@ class Store:
                 raise ValueError(f"{path}: a damaged record ({exc}); delete it to recompute its unit") from None
         return found
 
+    @property
+    def marker(self) -> Path:
+        """Present while a merge writes the tables: a merge stopped in between is completed by the next."""
+        return self.out / f".{self.stem}.merging"
+
     def load(self) -> dict:
-        """Every table as stored in the CSV files (empty frames where a file is missing)."""
+        """Every table as stored in the CSV files (empty frames where a file is missing), checked by ``read``
+        (against the provenance's vouches, unless a merge was stopped half-way: :meth:`merge` completes it)."""
         frames = {}
-        for name, file in self.tables.items():
-            path = self.out / file
-            frames[name] = self.read(name, path) if path.exists() else pd.DataFrame(columns=list(self.columns[name]))
+        with unvouched() if self.marker.exists() else contextlib.nullcontext():
+            for name, file in self.tables.items():
+                path = self.out / file
+                frames[name] = (self.read(name, path) if path.exists()
+                                else pd.DataFrame(columns=list(self.columns[name])))
         return frames
 
     def _keys(self, frame) -> set:
@@ -337,7 +519,14 @@ class Store:
             return set()
         return set(map(tuple, frame[list(self.key)].to_numpy(dtype=object).tolist()))
 
-    def _merge_locked(self) -> dict:
+    def _rows_of(self, frame, keys: set) -> pd.DataFrame:
+        rows = frame[list(self.key)].to_numpy(dtype=object).tolist()
+        return frame[np.array([tuple(r) in keys for r in rows], dtype=bool)]
+
+    def _merge_locked(self, update: Callable | None = None) -> dict:
+        """The merge, under the lock (see :meth:`merge`); ``update(previous, frames)``, when given, is the
+        provenance record to write (else the previous one with fresh vouches)."""
+        stopped = self.marker.exists()               # a merge stopped half-way: tables of two generations
         frames = self.load()
         records = self._records()
         primary = next(iter(self.tables))
@@ -351,30 +540,59 @@ class Store:
             fresh.add(key)
             for name, t in body["tables"].items():
                 added[name].append(pd.DataFrame(t["data"], columns=t["columns"]))
-        if fresh:
-            for name in reversed(list(self.tables)):         # the primary table last (see below)
-                parts = [f for f in [frames[name]] if not f.empty] + added[name]
+        if fresh or stopped:
+            merged = {}
+            for name in self.tables:
+                stored = frames[name]
+                if name != primary and not stored.empty:     # rebuilt, not appended: rows of units not in the
+                    stored = self._rows_of(stored, have)     # primary table (a stopped merge's) are dropped,
+                parts = [f for f in [stored] if not f.empty] + added[name]   # and come again from the journal
                 if not parts:
                     continue
+                # a column read empty is float NaN; as object it leaves the kinds of the others' values (a bool
+                # column stays True/False, not 1.0/0.0), so the bytes do not depend on the sessions' history
+                parts = [f.astype({c: object for c in f.columns if f[c].isna().all()}) for f in parts]
                 frame = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
-                if name != primary:                # rows of a unit without its primary row: orphans
-                    stored = have | fresh              # of a merge stopped half-way, dropped
-                    rows = frame[list(self.key)].to_numpy(dtype=object).tolist()
-                    frame = frame[np.array([tuple(r) in stored for r in rows], dtype=bool)]
-                frame = self.order(name, frame.reset_index(drop=True)).reset_index(drop=True)
-                atomic_write(self.out / self.tables[name], frame.to_csv(index=False, lineterminator="\n"))
-            frames = self.load()
+                merged[name] = self.order(name, frame.reset_index(drop=True)).reset_index(drop=True)
+            frames = self._commit_locked(merged, update)
+        elif update is not None:
+            self._vouch_locked(frames, update)
         for path, _ in records:                   # every record is now in the CSV files
             path.unlink(missing_ok=True)
         with contextlib.suppress(OSError):        # not empty: a concurrent writer's new record
             self.journal.rmdir()
         return frames
 
+    def _commit_locked(self, tables: dict, update: Callable | None = None) -> dict:
+        """Under the lock: write ``tables`` (``{name: frame}``, in the store's order) as the store's CSV files
+        and vouch for them; return the tables as stored.  A marker first, the secondary tables before the
+        primary one, each by an atomic rename, the provenance last, then the marker is removed."""
+        atomic_write(self.marker, json.dumps({"pid": os.getpid(), "tables": sorted(tables)}) + "\n")
+        for name in reversed(list(self.tables)):             # the primary table last
+            if name in tables:
+                atomic_write(self.out / self.tables[name], tables[name].to_csv(index=False, lineterminator="\n"))
+        with unvouched():
+            frames = self.load()
+        self._vouch_locked(frames, update)
+        return frames
+
+    def _vouch_locked(self, frames: dict, update: Callable | None = None) -> None:
+        path = self.out / self.provenance
+        previous = read_json(path) if path.exists() else None
+        record = update(previous, frames) if update is not None else dict(previous or {})
+        record[VOUCHES] = vouches(self.out, self.tables.values())
+        atomic_write(path, json.dumps(record, indent=2, sort_keys=True, default=_plain) + "\n")    # last
+        self.marker.unlink(missing_ok=True)
+
     def merge(self) -> dict:
         """Merge every record into the CSV files, under the lock; return the merged tables.
 
-        Secondary tables are written before the primary one and records deleted last, so a merge
-        stopped half-way is completed by the next one.
+        Crash-consistent: a marker file is written first; each table is then rebuilt (its stored rows of
+        units already in the primary table, plus every new unit's rows from the journal: never appended
+        twice), secondary tables before the primary one, each by an atomic rename; the provenance, with the
+        rows, SHA-256 and column kinds of every table (:data:`VOUCHES`), is written last; then the marker
+        and the records are deleted.  A merge stopped at any step leaves the marker and the records, and
+        the next merge redoes it from them to the same bytes.
         """
         with self.lock():
             return self._merge_locked()
@@ -391,13 +609,11 @@ class Store:
         return read_json(path) if path.exists() else None
 
     def update_provenance(self, update: Callable[[dict | None, dict], dict]) -> dict:
-        """Under the lock: merge, then ``update(previous record or None, merged tables)`` is written."""
+        """Under the lock: merge, then ``update(previous record or None, merged tables)`` is written, with
+        the tables' vouches (:data:`VOUCHES`)."""
         with self.lock():
-            frames = self._merge_locked()
-            path = self.out / self.provenance
-            record = update(read_json(path) if path.exists() else None, frames)
-            atomic_write(path, json.dumps(record, indent=2, sort_keys=True, default=_plain) + "\n")
-            return record
+            self._merge_locked(update)
+            return read_json(self.out / self.provenance)
 
 
 def _sessions_with(previous: dict | None, session: dict) -> list:

@@ -422,8 +422,10 @@ def load_runs(path) -> pd.DataFrame:
     naming the file if it is unreadable, lacks a column or has an incomplete (truncated) row."""
     from .runner import read_csv
 
+    path = Path(path)
     return read_csv(path, RUN_COLUMNS, complete=("optimizer", "controller", "replicate", "seed", "budget",
-                                                 "tsompc_version"), what="study")
+                                                 "tsompc_version"), what="study", key=_KEY,
+                    provenance=f"{path.stem}_provenance.json")
 
 
 def study_store(out, orientation: str = "plain"):
@@ -437,7 +439,8 @@ def study_store(out, orientation: str = "plain"):
             return load_runs(path)
         from .runner import read_csv
 
-        return read_csv(path, CURVE_COLUMNS, complete=CURVE_COLUMNS, what="study convergence")
+        return read_csv(path, CURVE_COLUMNS, complete=CURVE_COLUMNS, what="study convergence",
+                        key=(*_KEY, "n_evals"), provenance=names["provenance"])
 
     return Store(out, tables={"runs": names["runs"], "curves": names["curves"]},
                  columns={"runs": _columns(orientation, RUN_COLUMNS), "curves": _columns(orientation, CURVE_COLUMNS)},
@@ -533,10 +536,7 @@ def run_study(protocol=None, *, optimizers=STUDY_OPTIMIZERS, controllers=STUDY_C
                                  f"its columns or orientations differ")
             kept = _in_step(runs, curves, protocol.n_agents) if len(runs) else (runs, curves)
             if len(kept[0]) != len(runs) or len(kept[1]) != len(curves):      # files of an older writer
-                from .runner import atomic_write
-
-                for name, frame in zip(("curves", "runs"), kept[::-1]):
-                    atomic_write(store.out / store.tables[name], frame.to_csv(index=False, lineterminator="\n"))
+                store._commit_locked({"runs": kept[0], "curves": kept[1]})
         # MPC runs cost several times a CTC run: start them first, to balance the workers
         keys = [(o, c, r) for c in sorted(ctrls, key=lambda c: c != "mpc") for o in opts for r in range(seeds)]
 

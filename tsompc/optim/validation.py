@@ -598,8 +598,12 @@ def load_validation(directory) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     directory = Path(directory)
     runs = read_csv(directory / VALIDATION_FILES["runs"], RUN_COLUMNS, what="optimizer validation",
                     complete=("experiment", "optimizer", "function", "seed", "n_iter", "nit"),
+                    key=("experiment", "optimizer", "function", "seed", "shift_seed", "sequential"),
+                    provenance=VALIDATION_FILES["provenance"], require_provenance=True,
                     dtype={"shift_seed": "Int64", "sequential": bool})
     history = read_csv(directory / VALIDATION_FILES["history"], HISTORY_COLUMNS, complete=HISTORY_COLUMNS[:-1],
-                       what="optimizer validation history")
+                       what="optimizer validation history", key=("experiment", "optimizer", "function", "seed",
+                                                                 "iteration"),
+                       provenance=VALIDATION_FILES["provenance"], require_provenance=True)
     provenance = read_json(directory / VALIDATION_FILES["provenance"])
     return runs, history, provenance

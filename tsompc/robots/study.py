@@ -439,7 +439,8 @@ def load_robots(path) -> pd.DataFrame:
     from ..runner import read_csv
 
     df = read_csv(path, ROBOT_COLUMNS, complete=(*_KEY, "seed", "budget", "tsompc_version"), what="robot-study",
-                  dtype={"bound_params": str, "variant": str}, keep_default_na=True)
+                  key=_KEY, provenance=ROBOTS_PROVENANCE, dtype={"bound_params": str, "variant": str},
+                  keep_default_na=True)
     df["bound_params"] = df["bound_params"].fillna("")
     for c in ("bound_hit", "success"):
         df[c] = df[c].astype(bool)
@@ -452,7 +453,7 @@ def load_payload(path) -> pd.DataFrame:
     from ..runner import read_csv
 
     df = read_csv(path, PAYLOAD_COLUMNS, complete=(*_KEY, "fraction", "payload"), what="robot payload scan",
-                  dtype={"variant": str})
+                  key=(*_KEY, "fraction", "payload"), provenance=ROBOTS_PROVENANCE, dtype={"variant": str})
     for c in ("settled", "stopped"):
         df[c] = df[c].astype(bool)
     return df[list(PAYLOAD_COLUMNS)]
@@ -606,7 +607,8 @@ def load_robot_fronts(path) -> pd.DataFrame:
     from ..runner import read_csv
 
     return read_csv(path, FRONT_COLUMNS, complete=("robot", "controller", "seed", "point", "pop_size", "n_gen"),
-                    what="robot fronts")[list(FRONT_COLUMNS)]
+                    what="robot fronts", key=("robot", "controller", "seed", "point"),
+                    provenance=FRONTS_PROVENANCE)[list(FRONT_COLUMNS)]
 
 
 def fronts_store(out):
@@ -804,7 +806,8 @@ def load_rate(path) -> pd.DataFrame:
     """A ``robots_rate.csv``; ValueError naming the file when it is bad."""
     from ..runner import read_csv
 
-    df = read_csv(path, RATE_COLUMNS, complete=("robot", "point", "Qd", "tsompc_version"), what="rate-aware sweep")
+    df = read_csv(path, RATE_COLUMNS, complete=("robot", "point", "Qd", "tsompc_version"), what="rate-aware sweep",
+                  key=("robot", "point"), provenance=RATE_PROVENANCE)
     for c in ("within_limits", "failed"):
         df[c] = df[c].astype(bool)
     return df[list(RATE_COLUMNS)]
