@@ -350,13 +350,14 @@ def read_csv(path, columns, complete=(), what: str = "results", key=None, proven
                                  f"(its provenance {prov.name} records the column as {kind})")
     if key is not None and len(df):
         key = list(key)
-        dup = df.duplicated(key, keep=False).to_numpy()
+        dup = df.duplicated(key, keep="first").to_numpy()
         if dup.any():
-            rows = np.flatnonzero(dup)
-            first = tuple(df[key].iloc[rows[0]])
-            same = [r for r in rows if tuple(df[key].iloc[r]) == first]
-            raise ValueError(f"{path}: line {int(lines[same[1]])} repeats the key {dict(zip(key, first))} of line "
-                             f"{int(lines[same[0]])}: a row stored twice")
+            group = df.groupby(key, dropna=False, sort=False).ngroup().to_numpy()     # missing values compare equal
+            second = int(np.flatnonzero(dup)[0])
+            first = int(np.flatnonzero(group == group[second])[0])
+            raise ValueError(f"{path}: line {int(lines[second])} repeats the key "
+                             f"{dict(zip(key, df[key].iloc[second].tolist()))} of line {int(lines[first])}: a row "
+                             "stored twice")
     if entry is not None:
         if len(df) != entry["rows"]:
             raise ValueError(f"{path}: {len(df)} rows, but its provenance {prov.name} vouches for {entry['rows']}: "
