@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -163,18 +164,51 @@ def execute(fn: Callable, keys, *, jobs=1, backend: str = "loky", scheduler: str
 
 # ------------------------------------------------------------------------------------------
 # Files
+def _litter_prefix(name: str) -> str:
+    """The prefix of this process's temporary files in a results directory: ``.NAME~HOST~PID~``, so that
+    the next run on the host can tell the litter of a killed process from a live writer's."""
+    return f".{name}~{socket.gethostname()}~{os.getpid()}~"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def sweep_litter(out) -> list[Path]:
+    """Delete the temporary files that killed processes of this host left in ``out`` and its stores'
+    journals (a write probe, a half-written file before its rename); a live process's are kept.  Returns
+    the files deleted."""
+    host, gone = socket.gethostname(), []
+    out = Path(out)
+    for path in [*out.glob(".*~*~*~*"), *out.glob(".*.records/.*~*~*~*")]:       # and in the stores' journals
+        parts = path.name.split("~")
+        if len(parts) == 4 and parts[1] == host and parts[2].isdigit() and not _alive(int(parts[2])):
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+                gone.append(path)
+    return gone
+
+
 def prepare_out(out) -> Path:
-    """``out`` as a writable directory (made if missing), checked before any computation."""
+    """``out`` as a writable directory (made if missing), checked before any computation; the litter of
+    killed runs in it is swept (:func:`sweep_litter`)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out must be a directory; {out} is a file")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=out, prefix=".write-probe.")
+        fd, probe = tempfile.mkstemp(dir=out, prefix=_litter_prefix("write-probe"))
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
         raise ValueError(f"--out {out} is not a writable directory ({exc.strerror or exc})") from None
+    sweep_litter(out)
     return out
 
 
@@ -185,7 +219,7 @@ def atomic_write(path, data: str | bytes) -> None:
     the usual mode (0666 less the umask; mkstemp makes 0600).
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=_litter_prefix(path.name), suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data.encode() if isinstance(data, str) else data)
@@ -405,7 +439,13 @@ def guard_out(out, provenance: str, same: Callable[[dict], str | None], force: b
 
 
 def installed_distributions() -> dict:
-    """``{name: version}`` of every distribution installed in this environment (provenance)."""
+    """``{name: version}`` of every distribution installed in this environment (provenance); read once per
+    process (half a second for a thousand distributions), a fresh dict each call."""
+    return dict(_distributions())
+
+
+@functools.lru_cache(maxsize=1)
+def _distributions() -> tuple:
     from importlib.metadata import distributions
 
     found = {}
@@ -413,7 +453,7 @@ def installed_distributions() -> dict:
         name = dist.metadata["Name"]
         if name:
             found.setdefault(name, dist.version)
-    return dict(sorted(found.items(), key=lambda kv: kv[0].lower()))
+    return tuple(sorted(found.items(), key=lambda kv: kv[0].lower()))
 
 
 def _plain(value):
