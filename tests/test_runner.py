@@ -288,3 +288,23 @@ def test_one_seed_rule_for_every_study():
     for bad in ((-1, (1,)), (1, (1, -2)), (1, (True,)), (1.5, (1,))):
         with pytest.raises(ValueError, match="root_seed must be|a seed key must be"):
             runner.unit_seed(*bad)
+
+
+def test_reproduce_and_validate_refuse_another_runs_out_before_computing(tmp_path, capsys):
+    """One guard for every output directory: the provenance of another configuration in --out is refused
+    in one line before anything is computed, unless --force; the same configuration is redone."""
+    (tmp_path / "provenance.json").write_text(json.dumps({"config_id": "0123456789ab"}))
+    t0 = time.perf_counter()
+    assert main(["reproduce", "--out", str(tmp_path), "--trials", "1", "--n-agents", "4", "--n-iter", "2",
+                 "--no-progress"]) == 2
+    (tmp_path / "optim_validation_provenance.json").write_text(json.dumps({"protocol": {"d": 5}}))
+    assert main(["validate", "--out", str(tmp_path), "--seeds", "1", "--dim", "2", "--n-agents", "5",
+                 "--n-iter", "2", "--no-progress"]) == 2
+    assert time.perf_counter() - t0 < 5                      # refused before computing
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("holds the results of another run" in e and "--force" in e for e in err)
+    assert "config_id 0123456789ab" in err[0] and "protocol {'d': 5}" in err[1]
+    assert main(["validate", "--out", str(tmp_path), "--seeds", "1", "--cmaes-seeds", "1", "--shifted-seeds", "1",
+                 "--dim", "2", "--n-agents", "5", "--n-iter", "2", "--no-progress", "--force"]) == 0
+    assert main(["validate", "--out", str(tmp_path), "--seeds", "1", "--cmaes-seeds", "1", "--shifted-seeds", "1",
+                 "--dim", "2", "--n-agents", "5", "--n-iter", "2", "--no-progress"]) == 0        # the same: redone
