@@ -405,23 +405,36 @@ _DATA = Path(__file__).resolve().parents[1] / "book" / "data"
 
 @pytest.mark.recompute
 def test_book_tables_recompute_within_the_contract():
-    """Table 2, the tracking summary and the robustness summary and scan, recomputed from the designs
-    of table1.csv, agree with the committed CSVs within the reproducibility contract (rtol 1e-9, atol
-    1e-12) on any platform: they are simulations and metrics of stored designs, not optimizer runs."""
+    """Table 2, the tracking summary and the robustness summary and scan, recomputed from the designs of
+    table1.csv, agree with the committed CSVs by the contract, each value by the class its measured
+    sensitivity gives it (the designs moved by ±1 and ±3 ulps; a diverged or stopped loop's values are
+    chaotic): well-conditioned values within rtol 1e-9, atol 1e-12 on any platform."""
+    from tsompc import tables
     from tsompc.protocol import PARAMETER_COLUMNS
-    from tsompc.robustness import robustness, robustness_scan, robustness_summary
+    from tsompc.reproducibility import assert_frame_by_class, conditioning, recorded_platform
+    from tsompc.robustness import robustness, robustness_scan, robustness_summary, stopped_values
     from tsompc.tracking import fourier_tracking, tracking_summary
     from tsompc.tuning import table2
-    from tsompc.reproducibility import assert_frame_close
 
     protocol = Protocol()
-    designs = pd.read_csv(_DATA / "table1.csv")[["controller", *PARAMETER_COLUMNS]]
-    assert_frame_close(table2(designs, protocol), pd.read_csv(_DATA / "table2.csv"))
-    ours = tracking_summary(fourier_tracking(designs, protocol), after=protocol.transient)
-    assert_frame_close(ours, pd.read_csv(_DATA / "tracking_summary.csv")[ours.columns])
-    summary = robustness_summary(robustness(designs, protocol), protocol)
-    assert_frame_close(summary, pd.read_csv(_DATA / "robustness_summary.csv")[summary.columns])
-    stored = pd.read_csv(_DATA / "robustness_scan.csv")
-    for where in ("plant", "model"):
-        scan = robustness_scan(designs, protocol, where=where)
-        assert_frame_close(scan, stored[stored["where"] == where].reset_index(drop=True)[scan.columns])
+    designs = tables.load(_DATA / "table1.csv")[["controller", *PARAMETER_COLUMNS]]
+    recorded = recorded_platform(tables.provenance(_DATA / "table1.csv"))
+    cases = {
+        "table2.csv": (lambda d: table2(d, protocol), None),
+        "tracking_summary.csv": (lambda d: tracking_summary(fourier_tracking(d, protocol), after=protocol.transient),
+                                 None),
+        "robustness_summary.csv": (lambda d: robustness_summary(robustness(d, protocol), protocol), stopped_values),
+        "robustness_scan.csv": (lambda d: pd.concat([robustness_scan(d, protocol, where=w) for w in ("plant", "model")],
+                                                    ignore_index=True), stopped_values),
+    }
+    counts, conds = {}, {}
+    for name, (compute, stopped) in cases.items():
+        conds[name] = cond = conditioning(compute, designs, PARAMETER_COLUMNS, stopped=stopped)
+        stored = tables.load(_DATA / name)[cond.reference.columns]
+        counts[name] = assert_frame_by_class(cond.reference, stored, cond, recorded, what=name)
+    # the diverging -50 % loops are never well-conditioned; the nominal and +50 % ones are
+    classes = conds["robustness_summary.csv"].classes
+    minus = (conds["robustness_summary.csv"].reference["error"] == -0.5).to_numpy()
+    assert (classes.loc[minus, "fourier_final_error"] == "chaotic").all()
+    assert (classes.loc[~minus, "fourier_final_error"] == "well-conditioned").all()
+    assert counts["table2.csv"].get("well-conditioned", 0) > 0 and counts["robustness_summary.csv"]["chaotic"] > 0

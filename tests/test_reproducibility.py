@@ -229,3 +229,56 @@ def test_frames_compare_without_their_code_label():
         assert_frame_close(a.assign(fod=[0.5, 1.1]), a)
     with pytest.raises(AssertionError):
         assert_frame_close(a.drop(columns="tsompc_version"), a)                  # present in both or neither
+
+
+# --------------------------------------------------------------------------------------
+# the class of a value by its measured sensitivity
+def test_nudge_moves_each_float_by_its_ulps_and_keeps_its_sign():
+    from tsompc.reproducibility import nudge
+
+    frame = pd.DataFrame({"x": [1.0, -2.0, 0.0, np.nan], "name": list("abcd")})
+    up, down = nudge(frame, ["x"], 3), nudge(frame, ["x"], -1)
+    assert up["x"].iloc[0] == 1.0 + 3 * np.spacing(1.0) and up["x"].iloc[1] < -2.0 and up["x"].iloc[2] > 0
+    assert down["x"].iloc[0] < 1.0 and down["x"].iloc[1] > -2.0 and down["x"].iloc[2] == 0.0
+    assert np.isnan(up["x"].iloc[3]) and list(up["name"]) == list("abcd") and frame["x"].iloc[0] == 1.0
+    with pytest.raises(ValueError, match="ulps must be a non-zero integer"):
+        nudge(frame, ["x"], 0)
+
+
+def test_conditioning_classes_values_by_how_far_they_move():
+    from tsompc.reproducibility import conditioning
+
+    def compute(d):
+        x = d["x"].to_numpy(float)
+        chaos = x.copy()
+        for _ in range(200):                                   # the logistic map at r = 3.9: chaotic
+            chaos = 3.9 * chaos * (1.0 - chaos)
+        return pd.DataFrame({"smooth": 2.0 * x, "chaos": chaos, "stopped": x + 1.0, "label": ["a"] * len(x)})
+
+    inputs = pd.DataFrame({"x": [0.2, 0.3]})
+    cond = conditioning(compute, inputs, ["x"], stopped=lambda t: {"stopped": np.array([True, False])})
+    assert (cond.classes["smooth"] == "well-conditioned").all() and (cond.classes["chaos"] == "chaotic").all()
+    assert list(cond.classes["stopped"]) == ["chaotic", "well-conditioned"] and (cond.classes["label"] == "exact").all()
+    assert cond.counts() == {"chaotic": 3, "exact": 2, "well-conditioned": 3} and len(cond.ensemble) == 4
+
+
+def test_each_value_is_checked_by_the_rule_of_its_class():
+    from tsompc.reproducibility import assert_frame_by_class, conditioning
+
+    def compute(d):
+        x = d["x"].to_numpy(float)
+        return pd.DataFrame({"smooth": x, "wild": 1.0 / (x - 0.5) * 1e-6 + x})
+
+    inputs = pd.DataFrame({"x": np.linspace(0.1, 0.9, 5)})
+    cond = conditioning(compute, inputs, ["x"], stopped=lambda t: {"wild": np.ones(len(t), bool)})
+    ref = cond.reference
+    foreign = {"machine": "elsewhere", "simd": {"active": []}}
+    assert assert_frame_by_class(ref, ref.copy(), cond, foreign) == {"chaotic": 5, "well-conditioned": 5}
+    near = ref.assign(wild=ref["wild"] * (1 + 1e-7))              # chaotic: inside its support elsewhere
+    assert_frame_by_class(near, ref, cond, foreign)
+    with pytest.raises(AssertionError, match="bit-identical there"):   # but exact on the recorded platform
+        assert_frame_by_class(near, ref, cond, platform_record())
+    with pytest.raises(AssertionError, match="outside the support"):
+        assert_frame_by_class(ref.assign(wild=ref["wild"] + 10.0), ref, cond, foreign)
+    with pytest.raises(AssertionError, match="smooth.*differs beyond the contract"):
+        assert_frame_by_class(ref.assign(smooth=ref["smooth"] * (1 + 1e-6)), ref, cond, foreign)

@@ -8,11 +8,10 @@ the rule of its class:
 1. **Bit-identical on the recorded platform.** Everything: a rerun on a platform whose
    :func:`platform_key` equals the one recorded with the result reproduces it exactly, and the
    checks then compare exactly (:func:`same_platform`).
-2. **Well-conditioned** (simulations, metrics, tables, replays of stored designs): on any
-   platform, within ``|a - b| <= ATOL + RTOL |b|`` with :data:`RTOL` = 1e-9 and
-   :data:`ATOL` = 1e-12 (in the column's own unit; the absolute part covers values that are
-   zero up to round-off). Checked by :func:`assert_close` and :func:`assert_frame_close`, never
-   as text.
+2. **Well-conditioned**: on any platform, within ``|a - b| <= ATOL + RTOL |b|`` with
+   :data:`RTOL` = 1e-9 and :data:`ATOL` = 1e-12 (in the column's own unit; the absolute part covers
+   values that are zero up to round-off). Checked by :func:`assert_close` and
+   :func:`assert_frame_close`, never as text.
 3. **Chaotic** (optimizer runs: a last-bit change early in a run can send it elsewhere): exact on
    the recorded platform; elsewhere a rerun must lie *within the committed distribution* of its
    cell (:func:`consistent_with`: inside the committed range or Tukey's far-out fences of the
@@ -20,6 +19,13 @@ the rule of its class:
    show, such as a run that never settles), and every
    claim a chapter draws from those runs must still hold with the recomputed rows put in place
    of the committed ones (:func:`with_rows`). :func:`check_rerun` applies the rule.
+
+A value's class is decided by its measured sensitivity, not by the table it sits in
+(:func:`conditioning`): the recomputation is run again with every input moved by a few units in the
+last place (:data:`ULPS`); a value that moves by more than the well-conditioned tolerance under any of
+them, and every value of a loop that diverged or stopped (a diverging loop amplifies round-off), is
+chaotic, and its check is the chaotic rule with the perturbed recomputations as its cell
+(:func:`assert_frame_by_class`). Optimizer runs are chaotic by construction.
 
 A check is never skipped because the platform differs: its rule changes. :func:`platform_record`
 is what every committed result stores as its platform (machine, CPU, NumPy's active SIMD features,
@@ -44,7 +50,8 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-__all__ = ["RTOL", "ATOL", "FENCE", "SLACK", "CLASSES", "platform_record", "platform_key", "same_platform",
+__all__ = ["RTOL", "ATOL", "FENCE", "SLACK", "CLASSES", "ULPS", "Conditioning", "conditioning", "nudge",
+           "assert_frame_by_class", "platform_record", "platform_key", "same_platform",
            "assert_close", "assert_frame_close", "consistent_with", "check_rerun", "with_rows",
            "foreign_features", "round_off", "recorded_platform", "RECONSTRUCTED"]
 
@@ -60,12 +67,18 @@ SLACK = 0.05
 #: The three classes of the contract, as stated on the "Reproduce this book" page.
 CLASSES = {
     "bit-identical": "every result, on the platform recorded with it (same platform_key)",
-    "well-conditioned": f"simulations, metrics, tables, replays: within |a - b| <= {ATOL:g} + {RTOL:g} |b| "
-                        "on every platform",
-    "chaotic": "optimizer runs: exact on the recorded platform; elsewhere within the support of the committed "
-               f"runs of the same cell (their range and Tukey's far-out fences, {FENCE:g} IQR, widened by "
-               f"{SLACK:.0%} of the median), and the chapter's claims hold with the recomputed rows in place",
+    "well-conditioned": "a value that moves by at most the tolerance when every input of its computation is moved "
+                        "by 1 and 3 units in the last place, from a loop that neither diverged nor stopped: within "
+                        "|a − b| ≤ 10⁻¹² + 10⁻⁹ |b| on every platform",
+    "chaotic": "optimizer runs, and every value that moves more under those perturbations or comes from a diverged "
+               "or stopped loop: exact on the recorded platform; elsewhere within the support of its cell (the "
+               "committed runs of the same cell, or the perturbed recomputations; their range and Tukey's "
+               f"far-out fences, {FENCE:g} IQR, widened by {SLACK:.0%} of the median), and the chapter's claims "
+               "hold with the recomputed rows in place",
 }
+
+#: The units in the last place by which :func:`conditioning` moves every input of a recomputation.
+ULPS = (-3, -1, 1, 3)
 
 #: Environment variables that change which kernels run or how many threads they use.
 _ENV = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE",
@@ -239,6 +252,107 @@ def round_off(x: float, scale: float = 1.0, eps: float = 1e-12, digits: int = 3)
     if abs(x) <= eps * abs(scale):
         return "0 (round-off)"
     return f"{x:.{digits}g}"
+
+
+# --------------------------------------------------------------------------------------------
+# the class of a value, by its measured sensitivity
+# --------------------------------------------------------------------------------------------
+
+def nudge(frame: pd.DataFrame, columns: Iterable[str], ulps: int) -> pd.DataFrame:
+    """``frame`` with each float of ``columns`` moved by ``ulps`` units in its last place: away from zero
+    for ``ulps > 0``, towards it for ``ulps < 0`` (a sign never changes, so a bound such as R >= 0 holds;
+    a zero moves up to the smallest subnormal or stays; missing values stay missing)."""
+    if isinstance(ulps, (bool, np.bool_)) or not isinstance(ulps, (int, np.integer)) or ulps == 0:
+        raise ValueError(f"ulps must be a non-zero integer; got {ulps!r}")
+    out = frame.copy()
+    for c in columns:
+        x = out[c].to_numpy(float).copy()
+        for _ in range(abs(int(ulps))):
+            away = np.where(x < 0, -np.inf, np.inf)
+            x = np.nextafter(x, away if ulps > 0 else np.where(x == 0, 0.0, -away))
+        out[c] = x
+    return out
+
+
+class Conditioning:
+    """A recomputation and its perturbed runs (:func:`conditioning`): ``reference`` (the table computed
+    from the inputs as stored), ``ensemble`` (one table per :data:`ULPS` step) and ``classes`` (a frame of
+    the reference's shape: ``"well-conditioned"`` or ``"chaotic"`` per float value, ``"exact"`` for the
+    others, which are compared for equality)."""
+
+    def __init__(self, reference: pd.DataFrame, ensemble: list, classes: pd.DataFrame):
+        self.reference, self.ensemble, self.classes = reference, ensemble, classes
+
+    def counts(self) -> dict:
+        """How many values fall in each class."""
+        values, counts = np.unique(self.classes.to_numpy().ravel(), return_counts=True)
+        return dict(zip(values.tolist(), counts.tolist()))
+
+
+def conditioning(compute, inputs: pd.DataFrame, columns: Iterable[str], stopped=None) -> Conditioning:
+    """Measure how a recomputed table moves when its inputs move by a few ulps, and class each value.
+
+    ``compute(inputs) -> DataFrame``; ``columns``: the float inputs to perturb; ``stopped(table) ->
+    {result column: boolean row mask}`` the values that come from a loop that diverged or stopped (never
+    well-conditioned).  A float value is chaotic when any perturbed recomputation moves it by more than
+    ``ATOL + RTOL |value|`` (an infinity or NaN must stay put) or when it is stopped; well-conditioned
+    otherwise.
+    """
+    columns = list(columns)
+    reference = compute(inputs)
+    ensemble = [compute(nudge(inputs, columns, u)) for u in ULPS]
+    classes = pd.DataFrame("exact", index=reference.index, columns=reference.columns, dtype=object)
+    masks = stopped(reference) if stopped is not None else {}
+    for c in reference.columns:
+        if not pd.api.types.is_float_dtype(reference[c]):
+            continue
+        ref = reference[c].to_numpy(float)
+        moved = np.zeros(ref.size, bool)
+        for e in ensemble:
+            x = e[c].to_numpy(float)
+            same_kind = (np.isnan(x) == np.isnan(ref)) & (np.isinf(x) == np.isinf(ref))
+            with np.errstate(invalid="ignore"):
+                far = np.abs(x - ref) > ATOL + RTOL * np.abs(ref)
+            finite = np.isfinite(ref) & np.isfinite(x)
+            moved |= ~same_kind | (finite & far) | (np.isinf(ref) & (x != ref))
+        moved |= np.asarray(masks.get(c, np.zeros(ref.size, bool)), bool)
+        classes[c] = np.where(moved, "chaotic", "well-conditioned")
+    return Conditioning(reference, ensemble, classes)
+
+
+def assert_frame_by_class(actual: pd.DataFrame, expected: pd.DataFrame, cond: Conditioning,
+                          recorded: Mapping | None, *, what: str = "table", current: Mapping | None = None) -> dict:
+    """Check a recomputed table against the committed one value by value, each by the rule of its class in
+    ``cond`` (:func:`conditioning`): well-conditioned values within the tolerance, chaotic ones exactly on
+    the recorded platform and elsewhere within the support of the committed value and the perturbed
+    recomputations (:func:`consistent_with`), other values equal.  Returns the counts per class."""
+    labels = [c for c in LABEL_COLUMNS if c in actual.columns or c in expected.columns]
+    pd.testing.assert_index_equal(actual.columns, expected.columns)
+    if len(actual) != len(expected):
+        raise AssertionError(f"{what}: {len(actual)} rows recomputed, {len(expected)} committed")
+    exact_here = same_platform(recorded, current)
+    for c in actual.columns:
+        if c in labels:
+            continue
+        kind = cond.classes[c].to_numpy()
+        a, b = actual[c].to_numpy(), expected[c].to_numpy()
+        for i in range(len(a)):
+            where = f"{what}: row {i}, {c}"
+            if kind[i] == "exact":
+                if not (a[i] == b[i] or (pd.isna(a[i]) and pd.isna(b[i]))):
+                    raise AssertionError(f"{where}: {a[i]!r} differs from the committed {b[i]!r}")
+            elif kind[i] == "well-conditioned":
+                assert_close(a[i], b[i], what=where)
+            elif exact_here:
+                if not np.array_equal(np.float64(a[i]), np.float64(b[i]), equal_nan=True):
+                    raise AssertionError(f"{where}: {a[i]!r} differs from the committed {b[i]!r} on the platform "
+                                         "that recorded it (a chaotic value must be bit-identical there)")
+            else:
+                cell = [float(b[i]), *(float(e[c].iloc[i]) for e in cond.ensemble)]
+                if not consistent_with(a[i], cell):
+                    raise AssertionError(f"{where}: {a[i]!r} lies outside the support of the committed "
+                                         f"{b[i]!r} and its perturbed recomputations {cell[1:]}")
+    return cond.counts()
 
 
 # --------------------------------------------------------------------------------------------

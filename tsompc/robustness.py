@@ -52,7 +52,7 @@ from .trajectories import fourier, step
 __all__ = [
     "DEFAULT_ERRORS", "ROBUSTNESS_CONTROLLERS", "STATUSES", "inertia_scale", "error_grid", "design_controller",
     "closed_loop", "robustness_cells", "surfaces", "surface_matrix", "noise_study", "disturbance_study",
-    "robustness", "robustness_cases", "robustness_scan", "robustness_summary", "robustness_frame",
+    "robustness", "robustness_cases", "robustness_scan", "robustness_summary", "robustness_frame", "stopped_values",
 ]
 
 #: Relative plant errors of the default grid, for the masses and the lengths: -60 % to +100 % in steps of 10 %.
@@ -521,3 +521,20 @@ def robustness_frame(rob: dict, protocol: Protocol) -> pd.DataFrame:
             frames.append(response_frame(select_loops(resp, [p]), figure=6 if parameter == "length" else 7,
                                          parameter=parameter, error=e, reference=ref_name))
     return pd.concat(frames, ignore_index=True)
+
+
+def stopped_values(table: pd.DataFrame) -> dict:
+    """The values of a robustness table (:func:`robustness_summary` or :func:`robustness_scan`) that come
+    from a loop that diverged or stopped on a solver failure: ``{column: boolean row mask}``.  A diverging
+    loop amplifies round-off, so the reproducibility contract never counts them as well-conditioned
+    (:func:`tsompc.reproducibility.conditioning`)."""
+    masks = {}
+    for prefix in ("step_", "fourier_", ""):
+        flags = [f"{prefix}diverged", f"{prefix}failed"]
+        if not all(f in table.columns for f in flags):
+            continue
+        stopped = (table[flags[0]].astype(bool) | table[flags[1]].astype(bool)).to_numpy()
+        for c in table.columns:
+            if (c.startswith(prefix) if prefix else not c.startswith(("step_", "fourier_"))) and c not in flags:
+                masks[c] = stopped
+    return masks
