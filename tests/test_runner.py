@@ -308,3 +308,40 @@ def test_reproduce_and_validate_refuse_another_runs_out_before_computing(tmp_pat
                  "--dim", "2", "--n-agents", "5", "--n-iter", "2", "--no-progress", "--force"]) == 0
     assert main(["validate", "--out", str(tmp_path), "--seeds", "1", "--cmaes-seeds", "1", "--shifted-seeds", "1",
                  "--dim", "2", "--n-agents", "5", "--n-iter", "2", "--no-progress"]) == 0        # the same: redone
+
+
+def _history_store(out):
+    def read(name, path):
+        return runner.read_csv(path, ["unit", "flag", "count", "x"], complete=["unit"], key=["unit"],
+                               provenance="h_provenance.json")
+
+    return runner.Store(out, tables={"runs": "h.csv"}, columns={"runs": ["unit", "flag", "count", "x"]},
+                        key=("unit",), read=read, order=lambda name, df: df.sort_values("unit"),
+                        provenance="h_provenance.json")
+
+
+def _unit(u):
+    """A unit's row: the flag is missing for units 0 and 1 (e.g. a tracking run that was not made), a bool
+    for the others; the count missing for unit 2."""
+    return {"runs": pd.DataFrame([{"unit": u, "flag": None if u < 2 else bool(u % 2), "count": None if u == 2 else u,
+                                   "x": 0.1 * u}])}
+
+
+def test_the_bytes_of_a_table_do_not_depend_on_the_sessions_history(tmp_path):
+    """One session, a session killed after the first units and resumed, and a study extended unit by unit
+    write the same bytes (a column that one session read back empty, float NaN, no longer turns another
+    session's True/False into 1.0/0.0)."""
+    def run(out, batches):
+        store = _history_store(out)
+        for batch in batches:
+            for u in batch:
+                store.put((u,), _unit(u))
+            store.merge()
+        return (out / "h.csv").read_bytes()
+
+    one = run(tmp_path / "one", [range(5)])
+    resumed = run(tmp_path / "resumed", [range(2), range(2, 5)])
+    extended = run(tmp_path / "extended", [[u] for u in range(5)])
+    reverse = run(tmp_path / "reverse", [[4, 3], [2, 1, 0]])
+    assert one == resumed == extended == reverse
+    assert one.splitlines()[1:4] == [b"0,,0.0,0.0", b"1,,1.0,0.1", b"2,False,,0.2"]    # bools stay True/False

@@ -594,7 +594,7 @@ class Store:
                 # column stays True/False, not 1.0/0.0), so the bytes do not depend on the sessions' history
                 parts = [f.astype({c: object for c in f.columns if f[c].isna().all()}) for f in parts]
                 frame = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
-                merged[name] = self.order(name, frame.reset_index(drop=True)).reset_index(drop=True)
+                merged[name] = self.order(name, _canonical(frame).reset_index(drop=True)).reset_index(drop=True)
             frames = self._commit_locked(merged, update)
         elif update is not None:
             self._vouch_locked(frames, update)
@@ -655,6 +655,26 @@ class Store:
         with self.lock():
             self._merge_locked(update)
             return read_json(self.out / self.provenance)
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _canonical(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` with each column in the dtype its CSV text is read back as, whatever the history of the
+    rows: numbers with a missing value (or any float) as float (``3.0``), whole numbers as int, so that a
+    table's bytes are the same however many sessions wrote it (a CSV round trip leaves it unchanged)."""
+    out = frame.copy()
+    for c in out.columns:
+        col = out[c]
+        if col.dtype != object:
+            continue
+        values = col.dropna()
+        if len(values) and values.map(_number).all():
+            whole = not col.isna().any() and values.map(lambda v: isinstance(v, (int, np.integer))).all()
+            out[c] = col.astype("int64" if whole else float)
+    return out
 
 
 def _sessions_with(previous: dict | None, session: dict) -> list:
