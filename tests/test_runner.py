@@ -44,7 +44,7 @@ def test_the_rows_are_the_same_serially_on_loky_and_on_a_dask_local_cluster(tmp_
         for file in ("study.csv", "study_convergence.csv"):
             assert (outs[name] / file).read_bytes() == (outs["serial"] / file).read_bytes(), (name, file)
     session = json.loads((outs["dask"] / "study_provenance.json").read_text())["sessions"][0]
-    assert session["engine"] == {"backend": "dask", "jobs": 2, "scheduler": None}
+    assert session["engine"] == {"backend": "dask", "jobs": 2, "jobs_requested": 2, "scheduler": None}
     assert session["status"] == "completed" and session["units_done"] == 2
 
 
@@ -77,6 +77,111 @@ def test_a_bad_engine_is_refused_before_anything_runs(kwargs, match):
         runner.check_engine(**kwargs)
     with pytest.raises(ValueError, match=match):
         list(runner.execute(divmod, [(1, 1)], **kwargs))
+
+
+def _pid(*key):
+    return os.getpid()
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2_within_seconds_and_records_no_session(tmp_path):
+    """Issue 25: it waited 31-33 s, printed a 67-line traceback, exited 1 and recorded a failed session."""
+    from tsompc.cli import _parser
+
+    assert runner.CONNECT_TIMEOUT <= 5
+    out = tmp_path / "d"
+    t0 = time.monotonic()
+    p = _cli("study", "--out", out, "--optimizers", "tso", *SMALL, "--backend", "dask", "--scheduler",
+             "tcp://127.0.0.1:1")
+    _, err = p.communicate(timeout=60)
+    elapsed = time.monotonic() - t0
+    assert p.returncode == 2, err
+    assert elapsed < 10, elapsed
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --scheduler 'tcp://127.0.0.1:1'"), err
+    assert f"within {runner.CONNECT_TIMEOUT:g} s" in lines[0]
+    assert not (out / "study_provenance.json").exists() and not list(out.glob("*.csv"))
+    sub = _parser()._subparsers._group_actions[0].choices["study"]
+    assert f"does not answer within {runner.CONNECT_TIMEOUT:g} s" in " ".join(sub.format_help().split())
+
+
+def test_jobs_are_capped_at_the_units_and_the_cores(tmp_path, monkeypatch):
+    """--jobs 10 on 3 units on 2 cores starts at most 2 workers, and the session records 2."""
+    monkeypatch.setattr(runner, "_cores", lambda: 2)
+    assert runner.effective_jobs(10, 3) == 2 and runner.effective_jobs(-1, 3) == 2
+    assert runner.effective_jobs(10, 1) == 1 and runner.effective_jobs(2, 0) == 1
+    assert runner.effective_jobs(10, 3, "threading") == 2 and runner.effective_jobs(10, 3, "dask") == 2
+    assert runner.effective_jobs(10, 3, "dask", "tcp://h:1") == 3 and runner.effective_jobs(-1, 3, "dask", "tcp://h:1") == -1
+    pids = {pid for _, pid in runner.execute(_pid, [(i,) for i in range(3)], jobs=10, backend="loky")}
+    assert 1 <= len(pids) <= 2 and os.getpid() not in pids
+    out = tmp_path / "s"
+    assert main(["study", "--out", str(out), "--optimizers", "tso", "random", "gwo", *SMALL, "--jobs", "10"]) == 0
+    session = json.loads((out / "study_provenance.json").read_text())["sessions"][0]
+    assert session["engine"] == {"backend": "loky", "jobs": 2, "jobs_requested": 10, "scheduler": None}
+    assert session["status"] == "completed" and session["units_done"] == 3
+
+
+def _cmdline(proc) -> str:
+    import psutil
+
+    try:
+        return " ".join(proc.cmdline())
+    except psutil.Error:                          # ended, or a zombie
+        return ""
+
+
+def _loky_children(proc=None) -> list:
+    import psutil
+
+    return [c for c in (proc or psutil.Process()).children(recursive=True) if "popen_loky" in _cmdline(c)]
+
+
+def test_loky_workers_end_with_the_run_on_every_exit_path():
+    import psutil
+
+    before = {c.pid for c in _loky_children()}
+    assert sorted(k for k, _ in runner.execute(divmod, [(7, 2), (9, 4), (5, 5)], jobs=2)) == [(5, 5), (7, 2), (9, 4)]
+    left = [c for c in _loky_children() if c.pid not in before]
+    assert not left, [_cmdline(c) for c in left]
+
+    def interrupted():
+        for _ in runner.execute(time.sleep, [(0.1,), (5.0,), (5.0,)], jobs=2):
+            raise KeyboardInterrupt                                     # Ctrl-C in the parent
+
+    for exc, run in ((ZeroDivisionError, lambda: list(runner.execute(divmod, [(7, 0), (9, 0), (5, 0)], jobs=2))),
+                     (KeyboardInterrupt, interrupted)):
+        with pytest.raises(exc):
+            run()
+        psutil.wait_procs([c for c in _loky_children() if c.pid not in before], timeout=10)
+        left = [c for c in _loky_children() if c.pid not in before]
+        assert not left, (exc, [_cmdline(c) for c in left])
+
+
+def test_loky_workers_do_not_outlive_a_parent_killed_by_sigkill(tmp_path):
+    """SIGKILL of the study's process once its 2 loky workers compute (each run takes ~30 s): they end
+    within seconds (each watches its parent), not when their run is done."""
+    import psutil
+
+    args = ["study", "--out", tmp_path / "k", "--seeds", "2", "--optimizers", "tso", "--controllers", "ctc",
+            "--n-agents", "30", "--n-iter", "100", "--no-progress", "--jobs", "2"]
+    p = _cli(*args)
+    parent = psutil.Process(p.pid)
+    deadline, workers = time.monotonic() + 120, []
+    while time.monotonic() < deadline:
+        assert p.poll() is None, p.communicate()
+        workers = _loky_children(parent)
+        if len(workers) >= 2 and (tmp_path / "k" / "study_provenance.json").exists():
+            break
+        time.sleep(0.1)
+    assert len(workers) >= 2
+    time.sleep(1.0)                                                      # the workers are computing
+    everyone = parent.children(recursive=True)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=30)
+    t0 = time.monotonic()
+    _, alive = psutil.wait_procs(everyone, timeout=15)
+    alive = [c for c in alive if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+    assert not alive, [(c.pid, _cmdline(c)) for c in alive]
+    assert time.monotonic() - t0 < 15
 
 
 def test_jobs_minus_one_is_accepted_by_every_long_command(tmp_path):

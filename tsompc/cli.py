@@ -145,15 +145,19 @@ class _Version(argparse.Action):
 def _engine_options(p: argparse.ArgumentParser, what: str) -> None:
     from .names import BACKENDS
 
+    CONNECT_TIMEOUT = 3                        # tsompc.runner.CONNECT_TIMEOUT (not imported: --help loads no numpy)
+
     g = p.add_argument_group("engine (tsompc.runner)")
     g.add_argument("--jobs", type=int, default=1, help=f"parallel workers for the {what}, -1 for all cores or all "
-                                                      "workers of the dask cluster (default 1: in this process)")
+                                                      "workers of the dask cluster (default 1: in this process); at "
+                                                      "most one per run to make and, on this machine, per core")
     g.add_argument("--backend", choices=BACKENDS, default="loky",
                    help="joblib backend: loky (worker processes, default), threading, or dask (a LocalCluster of "
                         "--jobs workers, or the scheduler at --scheduler)")
     g.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running dask scheduler (e.g. tcp://host:8786, as dask-jobqueue starts on "
-                        "Slurm/PBS); needs --backend dask")
+                        f"Slurm/PBS); needs --backend dask; refused (exit 2) if it does not answer within "
+                        f"{CONNECT_TIMEOUT:g} s")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -321,7 +325,10 @@ def main(argv=None) -> int:
         check_engine(args.backend, args.jobs, args.scheduler, prefix="--")
         return run(args, argv)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        from .runner import EngineError
+
+        text = f"--{exc}" if isinstance(exc, EngineError) else str(exc)
+        print(f"error: {' '.join(text.split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         out = getattr(args, "out", None)

@@ -11,7 +11,11 @@ the units that its :class:`Store` does not hold yet:
   ``"threading"``, or ``"dask"``: a running ``dask.distributed`` scheduler at ``scheduler`` (an
   address such as ``tcp://10.0.0.5:8786``, e.g. one that ``dask-jobqueue`` started on Slurm or
   PBS), or without an address a ``LocalCluster`` of ``jobs`` single-threaded worker processes.
-  ``jobs=-1`` takes every core (loky, threading) or every worker of the cluster (dask).
+  ``jobs=-1`` takes every core (loky, threading) or every worker of the cluster (dask); ``jobs`` is
+  capped at the units to run and, on this machine, at the cores (:func:`effective_jobs`; the session
+  records both).  A scheduler that does not answer within :data:`CONNECT_TIMEOUT` s is refused
+  (:class:`EngineError`) before any session is recorded; loky's workers end with the run, also when
+  it is interrupted, and when its process is killed (each worker watches its parent).
 - **Records.**  Each finished unit is written at once to its own file in the store's journal,
   ``DIR/.<stem>.records/`` (a temporary file and a rename, so a record is whole or absent), and
   the CSV files are merged from the journal under a lock (``DIR/.<stem>.lock``, ``fcntl.flock``):
@@ -53,8 +57,8 @@ import pandas as pd
 
 from .names import BACKENDS
 
-__all__ = ["BACKENDS", "unit_seed", "resolve_jobs", "check_engine", "engine", "execute", "Store", "run_units",
-           "prepare_out", "atomic_write", "read_json", "read_csv", "installed_distributions"]
+__all__ = ["BACKENDS", "unit_seed", "resolve_jobs", "effective_jobs", "EngineError", "CONNECT_TIMEOUT", "check_engine",
+           "engine", "execute", "Store", "run_units", "prepare_out", "atomic_write", "read_json", "read_csv", "installed_distributions"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -83,6 +87,39 @@ def resolve_jobs(jobs, prefix: str = "") -> int:
     return int(jobs)
 
 
+#: Seconds :func:`engine` waits for the dask scheduler at ``scheduler`` to answer before it gives up.
+CONNECT_TIMEOUT = 3.0
+
+
+class EngineError(ValueError):
+    """The engine could not be started (e.g. no dask scheduler answers at ``scheduler``).
+
+    Its message starts with the parameter's name, so that the command line can put ``--`` before it."""
+
+    def __init__(self, parameter: str, text: str):
+        super().__init__(f"{parameter} {text}")
+        self.parameter, self.text = parameter, text
+
+
+def _cores() -> int:
+    """The cores of this machine (``os.cpu_count()``, 1 when unknown)."""
+    return max(os.cpu_count() or 1, 1)
+
+
+def effective_jobs(jobs, units: int, backend: str = "loky", scheduler: str | None = None) -> int:
+    """The workers an engine starts for ``units`` units: ``jobs`` (-1: every core) capped at the units
+    and, on this machine (loky, threading, a dask ``LocalCluster``), at the cores; at least 1.
+
+    With a running dask scheduler the cluster's workers are used as they are: ``jobs`` is returned capped
+    at the units only (``-1`` stays ``-1``, every worker)."""
+    jobs = resolve_jobs(jobs)
+    units = max(int(units), 1)
+    if backend == "dask" and scheduler is not None:
+        return jobs if jobs == -1 else min(jobs, units)
+    cores = _cores()
+    return max(1, min(cores if jobs == -1 else jobs, cores, units))
+
+
 def check_engine(backend: str = "loky", jobs=1, scheduler: str | None = None, *, prefix: str = "") -> int:
     """Refuse bad ``jobs``, an unknown backend, a scheduler without dask, or dask not installed;
     return ``jobs``.  ``prefix`` ("--" on the command line) goes before the parameters' names."""
@@ -102,29 +139,66 @@ def check_engine(backend: str = "loky", jobs=1, scheduler: str | None = None, *,
     return jobs
 
 
+def _shutdown_loky(kill_workers: bool = False) -> None:
+    """Shut joblib's reusable loky executor down (its workers end), if one exists; never make one."""
+    try:
+        from joblib.externals.loky import reusable_executor
+    except ImportError:                           # pragma: no cover - joblib always vendors loky
+        return
+    executor = reusable_executor._executor
+    if executor is not None:
+        with contextlib.suppress(Exception):
+            executor.shutdown(wait=True, kill_workers=kill_workers)
+
+
+def _connect(scheduler: str, timeout: float = CONNECT_TIMEOUT):
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or :class:`EngineError` within about
+    ``timeout`` seconds when none answers there (refused, unreachable, not a dask scheduler)."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=f"{timeout:g}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if len(why) > 160:
+            why = why[:157] + "..."
+        raise EngineError("scheduler", f"{scheduler!r}: no dask scheduler answered within {timeout:g} s ({why}); "
+                                       "start one there (dask scheduler) or give another address") from None
+
+
 @contextlib.contextmanager
 def engine(backend: str = "loky", jobs=1, scheduler: str | None = None):
     """A context in which ``joblib.Parallel()`` runs on ``backend``; yields a description of it.
 
-    ``"dask"``: a ``distributed.Client`` of the scheduler at ``scheduler``, or of a new
-    ``LocalCluster`` of ``jobs`` (all cores for -1) single-threaded worker processes, closed on exit.
+    ``"dask"``: a ``distributed.Client`` of the scheduler at ``scheduler`` (which must answer within
+    :data:`CONNECT_TIMEOUT` s, else :class:`EngineError`), or of a new ``LocalCluster`` of ``jobs``
+    (all cores for -1) single-threaded worker processes, closed on exit.  ``"loky"``: joblib's reusable
+    executor is shut down on every way out (its workers end with the context).
     """
     from joblib import parallel_config
 
     jobs = check_engine(backend, jobs, scheduler)
     if backend != "dask":
-        with parallel_config(backend=backend, n_jobs=jobs):
-            yield {"backend": backend, "jobs": jobs}
+        interrupted = False
+        try:
+            with parallel_config(backend=backend, n_jobs=jobs):
+                yield {"backend": backend, "jobs": jobs}
+        except BaseException:
+            interrupted = True
+            raise
+        finally:
+            if backend == "loky":
+                _shutdown_loky(kill_workers=interrupted)
         return
-    from distributed import Client, LocalCluster
-
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=os.cpu_count() if jobs == -1 else jobs, threads_per_worker=1,
+        from distributed import Client, LocalCluster
+
+        cluster = LocalCluster(n_workers=_cores() if jobs == -1 else jobs, threads_per_worker=1,
                                processes=True, dashboard_address=None)
         client = Client(cluster)
     else:
-        client = Client(scheduler, timeout="30s")
+        client = _connect(scheduler)
     try:
         with parallel_config(backend="dask", n_jobs=-1):
             yield {"backend": "dask", "jobs": jobs, "scheduler": scheduler or "LocalCluster",
@@ -135,28 +209,58 @@ def engine(backend: str = "loky", jobs=1, scheduler: str | None = None):
             cluster.close()
 
 
-def _keyed(fn, key):
+_WATCHED: list = []
+
+
+def _watch_parent(parent: int, every: float = 0.5) -> None:
+    """In a loky worker: a daemon thread that ends this process once ``parent`` (the process that started
+    the study) is gone, e.g. killed by SIGKILL, instead of computing on for minutes (loky itself only
+    notices when the worker next talks to its parent)."""
+    if _WATCHED or os.getpid() == parent:
+        return
+    import threading
+
+    def watch():
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(every)
+
+    _WATCHED.append(parent)
+    threading.Thread(target=watch, name="tsompc-parent-watch", daemon=True).start()
+
+
+def _keyed(fn, key, parent=None):
+    if parent is not None:
+        _watch_parent(parent)
     return key, fn(*key)
 
 
-def execute(fn: Callable, keys, *, jobs=1, backend: str = "loky", scheduler: str | None = None):
+def _serial(backend: str, jobs: int, n_keys: int) -> bool:
+    return backend != "dask" and (jobs == 1 or n_keys == 1)
+
+
+def execute(fn: Callable, keys, *, jobs=1, backend: str = "loky", scheduler: str | None = None, _open=False):
     """Yield ``(key, fn(*key))`` for every key, in the order they finish.
 
     One key, or ``jobs == 1`` on loky or threading, runs here in this process (no workers);
-    otherwise through :func:`engine`.
+    otherwise through :func:`engine` with ``jobs`` capped by :func:`effective_jobs` (``_open``: the
+    caller holds the engine open already).  loky workers end when this process does.
     """
     keys = [tuple(k) for k in keys]
     jobs = check_engine(backend, jobs, scheduler)
     if not keys:
         return
-    if backend != "dask" and (jobs == 1 or len(keys) == 1):
+    jobs = effective_jobs(jobs, len(keys), backend, scheduler)
+    if _serial(backend, jobs, len(keys)):
         for key in keys:
             yield key, fn(*key)
         return
     from joblib import Parallel, delayed
 
-    with engine(backend, jobs, scheduler):
-        yield from Parallel(return_as="generator_unordered")(delayed(_keyed)(fn, key) for key in keys)
+    parent = os.getpid() if backend == "loky" else None
+    with contextlib.nullcontext() if _open else engine(backend, jobs, scheduler):
+        yield from Parallel(return_as="generator_unordered")(delayed(_keyed)(fn, key, parent) for key in keys)
 
 
 # ------------------------------------------------------------------------------------------
@@ -439,8 +543,12 @@ def run_units(store: Store, fn: Callable, keys, *, split: Callable, describe: Ca
     keys = [tuple(k) for k in keys]
     if len(set(keys)) != len(keys):
         raise ValueError("the units of a study must be distinct; a name was given twice")
+    stored = store.done()
+    todo = [k for k in keys if k not in stored]
+    effective = effective_jobs(jobs, len(todo), backend, scheduler)
     session = {**session, "id": uuid.uuid4().hex, "host": socket.gethostname(), "pid": os.getpid(),
-               "jobs": jobs, "engine": {"backend": backend, "jobs": jobs, "scheduler": scheduler},
+               "jobs": jobs, "engine": {"backend": backend, "jobs": effective, "jobs_requested": jobs,
+                                        "scheduler": scheduler},
                "status": "running", "completed": False,
                "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
@@ -450,38 +558,46 @@ def run_units(store: Store, fn: Callable, keys, *, split: Callable, describe: Ca
         return {**describe(previous, frames), "sessions": sessions,
                 "elapsed_s_total": round(sum(s.get("elapsed_s") or 0.0 for s in sessions), 3)}
 
-    store.update_provenance(record)
-    stored = store.done()
-    todo = [k for k in keys if k not in stored]
     handler = None
     if hasattr(signal, "SIGTERM") and _in_main_thread():
         handler = signal.signal(signal.SIGTERM, _raise_interrupt)
-    t0 = last = time.perf_counter()
-    done, status, error = 0, "interrupted", None
     try:
-        from tqdm.auto import tqdm
+        with contextlib.ExitStack() as stack:
+            # the engine first: a scheduler that does not answer is refused before a session is recorded
+            parallel = bool(todo) and not _serial(backend, effective, len(todo))
+            if parallel:
+                stack.enter_context(engine(backend, effective, scheduler))
+            store.update_provenance(record)
+            t0 = last = time.perf_counter()
+            done, status, error = 0, "interrupted", None
+            try:
+                from tqdm.auto import tqdm
 
-        with tqdm(total=len(todo), desc=desc, unit="run", file=sys.stderr, disable=not progress) as bar:
-            for key, result in execute(fn, todo, jobs=jobs, backend=backend, scheduler=scheduler):
-                store.put(key, split(result))
-                done += 1
-                bar.update()
-                if time.perf_counter() - last > merge_every:
-                    store.merge()
-                    last = time.perf_counter()
-        status = "completed"
-    except KeyboardInterrupt:
-        raise
-    except BaseException as exc:                  # a unit raised: recorded as a failure, not an interrupt
-        status, error = "failed", f"{type(exc).__name__}: {exc}"
-        raise
+                with tqdm(total=len(todo), desc=desc, unit="run", file=sys.stderr, disable=not progress) as bar, \
+                        contextlib.closing(execute(fn, todo, jobs=effective, backend=backend, scheduler=scheduler,
+                                                   _open=parallel)) as results:
+                    for key, result in results:
+                        store.put(key, split(result))
+                        done += 1
+                        bar.update()
+                        if time.perf_counter() - last > merge_every:
+                            store.merge()
+                            last = time.perf_counter()
+                status = "completed"
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:          # a unit raised: recorded as a failure, not an interrupt
+                status, error = "failed", f"{type(exc).__name__}: {exc}"
+                raise
+            finally:
+                elapsed = round(time.perf_counter() - t0, 3)
+                store.update_provenance(partial(record, status=status, completed=status == "completed",
+                                                elapsed_s=elapsed, units_done=done,
+                                                **({"error": error} if error else {}),
+                                                finished_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
     finally:
         if handler is not None:
             signal.signal(signal.SIGTERM, handler)
-        elapsed = round(time.perf_counter() - t0, 3)
-        store.update_provenance(partial(record, status=status, completed=status == "completed", elapsed_s=elapsed,
-                                        units_done=done, **({"error": error} if error else {}),
-                                        finished_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
     return store.load()
 
 
