@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -142,6 +143,42 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line on stderr (no usage block) and exit status 2."""
+
+    def error(self, message):
+        text = " ".join(message.split())
+        self.exit(2, f"error: {text} ({self.prog} --help for the options)\n")
+
+
+def _directory(text: str) -> Path:
+    """``--out``: a directory path; an empty one (which would mean the current directory) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must be a directory path; got {text!r}")
+    return Path(text)
+
+
+#: Names the API gives its parameters where they differ from the option's ``dest``.
+_ALIASES = {"root_seed": "seed", "variant": "variants", "robot": "robots", "optimizer": "optimizers",
+            "controller": "controllers", "objective": "objectives", "n_jobs": "jobs", "d": "dim",
+            "backend": "backend", "scheduler": "scheduler"}
+
+
+def _with_option(parser: argparse.ArgumentParser, argv, text: str) -> str:
+    """``text`` (a ValueError's message) with a leading API parameter name put as its option,
+    e.g. ``n_iter must be ...`` as ``--n-iter must be ...``."""
+    match = re.match(r"(\w+)(?=\s)", text)
+    if not match:
+        return text
+    sub = parser._subparsers._group_actions[0].choices.get(next((a for a in (argv or sys.argv[1:])
+                                                                  if not a.startswith("-")), ""), parser)
+    dest = _ALIASES.get(match.group(1), match.group(1))
+    for action in sub._actions:
+        if action.dest == dest and action.option_strings:
+            return action.option_strings[-1] + text[match.end():]
+    return text
+
+
 def _engine_options(p: argparse.ArgumentParser, what: str) -> None:
     from .names import BACKENDS
 
@@ -164,8 +201,7 @@ def _parser() -> argparse.ArgumentParser:
     from .names import FAIR_OBJECTIVES, FAIR_VARIANTS, ORIENTATIONS, ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIMIZERS
 
     formatter = argparse.RawDescriptionHelpFormatter
-    parser = argparse.ArgumentParser(prog="python -m tsompc", description=DESCRIPTION, epilog=EXAMPLES,
-                                     formatter_class=formatter)
+    parser = _Parser(prog="python -m tsompc", description=DESCRIPTION, epilog=EXAMPLES, formatter_class=formatter)
     parser.add_argument("--version", action=_Version, help="print the version (from git) and the commit, and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     rep = sub.add_parser("reproduce", help="run the experiments of the paper's section 4 and write CSV results",
@@ -176,7 +212,7 @@ def _parser() -> argparse.ArgumentParser:
                                      "files whatever --jobs and --backend are.",
                          epilog="example:\n  python -m tsompc reproduce --out results --jobs 2")
     rep.add_argument("--trials", type=int, default=None, help="independent trials per controller (default 6)")
-    rep.add_argument("--out", type=Path, default=Path("results"), help="output directory (default ./results)")
+    rep.add_argument("--out", type=_directory, default=Path("results"), help="output directory (default ./results)")
     rep.add_argument("--n-agents", type=int, default=None, help="search agents (default 30)")
     rep.add_argument("--n-iter", type=int, default=None, help="iterations (default 50)")
     rep.add_argument("--seed", type=int, default=None, help="root seed of every trial's seed (default 2022)")
@@ -195,7 +231,7 @@ def _parser() -> argparse.ArgumentParser:
                         epilog="examples:\n  python -m tsompc study --out book/data --seeds 30 --jobs 2\n"
                                "  python -m tsompc study --out book/data --seeds 30 --jobs 2 --orientation mirrored\n"
                                "  python -m tsompc study --out book/data --space fair --jobs -1")
-    st.add_argument("--out", type=Path, required=True, help="output directory (study.csv, study_convergence.csv, "
+    st.add_argument("--out", type=_directory, required=True, help="output directory (study.csv, study_convergence.csv, "
                                                             "study_provenance.json)")
     st.add_argument("--seeds", type=int, default=30, help="replicates per optimizer and controller (default 30)")
     st.add_argument("--optimizers", nargs="+", default=list(STUDY_OPTIMIZERS), choices=STUDY_OPTIMIZERS,
@@ -215,10 +251,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="paper (default): the paper's protocol, the CTC unbounded, boxes by --orientation; fair: "
                          "both controllers limited to 500 N m, log10 boxes that do not bind (tsompc.fair), "
                          "both --objectives; files fair_study.csv and fair_study_provenance.json")
-    st.add_argument("--objectives", nargs="+", default=list(FAIR_OBJECTIVES), choices=FAIR_OBJECTIVES,
+    st.add_argument("--objectives", nargs="+", default=None, choices=FAIR_OBJECTIVES,
                     metavar="NAME", help="with --space fair: fod (Eq 9 as printed) and/or itae (Eq 10, 5 s step) "
                                          "(default both)")
-    st.add_argument("--u-max", nargs="+", type=float, default=[500.0], metavar="N_M",
+    st.add_argument("--u-max", nargs="+", type=float, default=None, metavar="N_M",
                     help="with --space fair: the common torque limits in N m, each in (0, 500] (default 500; several "
                          "give the authority sweep)")
     st.add_argument("--variants", nargs="+", default=None, choices=[v for c in ("ctc", "mpc") for v in FAIR_VARIANTS[c]],
@@ -234,7 +270,7 @@ def _parser() -> argparse.ArgumentParser:
                         epilog="examples:\n  python -m tsompc fronts --out book/data --seeds 10 --jobs 2\n"
                                "  python -m tsompc fronts --out book/data --u-max 10 --variants clip scale 2dof hp10 "
                                "covering --seeds 5 --jobs 2")
-    fr.add_argument("--out", type=Path, required=True, help="output directory (fronts.csv, fronts_provenance.json)")
+    fr.add_argument("--out", type=_directory, required=True, help="output directory (fronts.csv, fronts_provenance.json)")
     fr.add_argument("--seeds", type=int, default=10, help="NSGA-II runs per controller (default 10)")
     fr.add_argument("--pop-size", type=int, default=100, help="population (default 100)")
     fr.add_argument("--n-gen", type=int, default=100, help="generations (default 100)")
@@ -257,12 +293,12 @@ def _parser() -> argparse.ArgumentParser:
                         epilog="examples:\n  python -m tsompc robots --out book/data --seeds 10 --jobs 2\n"
                                "  python -m tsompc robots --out book/data --fronts --seeds 3 --jobs 2\n"
                                "  python -m tsompc robots --out book/data --rate-sweep --jobs 2")
-    ro.add_argument("--out", type=Path, required=True, help="output directory")
+    ro.add_argument("--out", type=_directory, required=True, help="output directory")
     ro.add_argument("--robots", nargs="+", default=None, choices=ROBOT_NAMES, metavar="NAME",
                     help=f"distinct names among {' '.join(ROBOT_NAMES)} (default all)")
-    ro.add_argument("--optimizers", nargs="+", default=["tso", "cmaes", "random"], choices=STUDY_OPTIMIZERS,
+    ro.add_argument("--optimizers", nargs="+", default=None, choices=STUDY_OPTIMIZERS,
                     metavar="NAME", help="distinct names among the study's optimizers (default tso cmaes random)")
-    ro.add_argument("--controllers", nargs="+", default=list(STUDY_CONTROLLERS), choices=STUDY_CONTROLLERS,
+    ro.add_argument("--controllers", nargs="+", default=None, choices=STUDY_CONTROLLERS,
                     metavar="NAME", help="ctc, mpc or both (default both)")
     ro.add_argument("--variants", nargs="+", default=None, choices=("clip", "scale", "hp10"), metavar="NAME",
                     help="the tuning study's variants (default clip and hp10): the CTC with per-joint clipping "
@@ -277,8 +313,8 @@ def _parser() -> argparse.ArgumentParser:
     ro.add_argument("--rate-sweep", action="store_true",
                     help="instead: the sweep of the CVXPY MPC with the velocity limits in its QP (robots_rate.csv; "
                          "robots ur5-3 ur5-6 unless --robots names some of them)")
-    ro.add_argument("--pop-size", type=int, default=40, help="with --fronts: population (default 40)")
-    ro.add_argument("--n-gen", type=int, default=25, help="with --fronts: generations (default 25)")
+    ro.add_argument("--pop-size", type=int, default=None, help="with --fronts: population (default 40)")
+    ro.add_argument("--n-gen", type=int, default=None, help="with --fronts: generations (default 25)")
     ro.add_argument("--no-progress", action="store_true", help="no progress bar")
     _engine_options(ro, "runs")
 
@@ -289,7 +325,7 @@ def _parser() -> argparse.ArgumentParser:
                                     "and write optim_validation.csv, optim_validation_history.csv and "
                                     "optim_validation_provenance.json to --out. The results do not depend on --jobs.",
                         epilog="example:\n  python -m tsompc validate --out book/data --jobs 2")
-    va.add_argument("--out", type=Path, required=True, help="output directory")
+    va.add_argument("--out", type=_directory, required=True, help="output directory")
     va.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per optimizer and function (default 10)")
     va.add_argument("--cmaes-seeds", type=int, default=3, help="CMA-ES, the slowest, runs seeds "
                                                                "0..min(N, --seeds)-1 (default 3)")
@@ -316,7 +352,8 @@ def main(argv=None) -> int:
     Bad options give exit status 2 and one line naming the option, before anything is computed;
     an interrupted study (Ctrl-C, SIGTERM) keeps every finished run and gives 130.
     """
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     run = {"reproduce": _reproduce, "study": _study, "fronts": _fronts, "robots": _robots,
            "validate": _validate}[args.command]
     try:
@@ -327,7 +364,7 @@ def main(argv=None) -> int:
     except ValueError as exc:
         from .runner import EngineError
 
-        text = f"--{exc}" if isinstance(exc, EngineError) else str(exc)
+        text = f"--{exc}" if isinstance(exc, EngineError) else _with_option(parser, argv, str(exc))
         print(f"error: {' '.join(text.split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -372,28 +409,43 @@ def _fronts(args, argv) -> int:
 
 
 def _robots(args, argv) -> int:
-    from .names import ROBOT_NAMES
+    from .names import ROBOT_NAMES, STUDY_CONTROLLERS
     from .robots.study import RATE_ROBOTS, run_rate_sweep, run_robot_fronts, run_robots
 
     t0 = time.perf_counter()
     engine = dict(jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, argv=_command(argv),
                   progress=not args.no_progress)
     if args.fronts and args.rate_sweep:
-        raise ValueError("--fronts and --rate-sweep are two different runs; give one")
+        raise ValueError("--rate-sweep and --fronts are two different runs; give one")
+    given = {"--seeds": args.seeds, "--budget": args.budget, "--n-agents": args.n_agents, "--n-iter": args.n_iter,
+             "--optimizers": args.optimizers, "--variants": args.variants, "--controllers": args.controllers,
+             "--pop-size": args.pop_size, "--n-gen": args.n_gen}
     if args.rate_sweep:
+        extra = [name for name, value in given.items() if value is not None]
+        if extra:
+            raise ValueError(f"{extra[0]} does not apply to --rate-sweep (it takes --robots ur5-3 and/or ur5-6 and "
+                             "the engine options only)")
         frame = run_rate_sweep(args.out, robots=args.robots or list(RATE_ROBOTS), **engine)
         print(f"rate-aware sweep: {len(frame)} designs in {args.out} ({time.perf_counter() - t0:.1f} s)",
               file=sys.stderr)
         return 0
-    common = dict(robots=args.robots or list(ROBOT_NAMES), controllers=args.controllers, **engine)
+    common = dict(robots=args.robots or list(ROBOT_NAMES), controllers=args.controllers or list(STUDY_CONTROLLERS),
+                  **engine)
     if args.fronts:
-        if args.budget is not None or args.n_agents is not None or args.n_iter is not None:
-            raise ValueError("--budget, --n-agents and --n-iter do not apply to --fronts (use --pop-size, --n-gen)")
-        frame = run_robot_fronts(args.out, seeds=3 if args.seeds is None else args.seeds, pop_size=args.pop_size,
-                                 n_gen=args.n_gen, **common)
+        extra = [name for name in ("--budget", "--n-agents", "--n-iter", "--optimizers", "--variants")
+                 if given[name] is not None]
+        if extra:
+            raise ValueError(f"{extra[0]} does not apply to --fronts (NSGA-II fronts of every controller: use "
+                             "--pop-size, --n-gen, --seeds)")
+        frame = run_robot_fronts(args.out, seeds=3 if args.seeds is None else args.seeds,
+                                 pop_size=40 if args.pop_size is None else args.pop_size,
+                                 n_gen=25 if args.n_gen is None else args.n_gen, **common)
         print(f"robot fronts: {len(frame)} points in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
         return 0
-    frame = run_robots(args.out, optimizers=args.optimizers, seeds=10 if args.seeds is None else args.seeds,
+    extra = [name for name in ("--pop-size", "--n-gen") if given[name] is not None]
+    if extra:
+        raise ValueError(f"{extra[0]} applies only to --fronts (the tuning study takes --n-agents, --n-iter, --budget)")
+    frame = run_robots(args.out, optimizers=args.optimizers or ["tso", "cmaes", "random"], seeds=10 if args.seeds is None else args.seeds,
                        variants=args.variants, n_agents=args.n_agents, n_iter=args.n_iter, budget=args.budget, **common)
     print(f"robot study: {len(frame)} runs in {args.out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
@@ -405,8 +457,11 @@ def _fair(args, argv) -> int:
     if args.orientation != "plain":
         raise ValueError("--orientation does not apply to --space fair (its boxes are log10 boxes)")
     t0 = time.perf_counter()
-    runs = run_fair(args.out, optimizers=args.optimizers, controllers=args.controllers, objectives=args.objectives,
-                    seeds=args.seeds, u_max=args.u_max, variants=args.variants, root_seed=args.seed,
+    from .names import FAIR_OBJECTIVES
+
+    runs = run_fair(args.out, optimizers=args.optimizers, controllers=args.controllers,
+                    objectives=args.objectives or list(FAIR_OBJECTIVES), seeds=args.seeds,
+                    u_max=[500.0] if args.u_max is None else args.u_max, variants=args.variants, root_seed=args.seed,
                     n_agents=args.n_agents, n_iter=args.n_iter,
                     budget=args.budget, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
                     progress=not args.no_progress, argv=_command(argv))
@@ -417,6 +472,10 @@ def _fair(args, argv) -> int:
 def _study(args, argv) -> int:
     if args.space == "fair":
         return _fair(args, argv)
+    for name, value in (("--objectives", args.objectives), ("--u-max", args.u_max), ("--variants", args.variants)):
+        if value is not None:
+            raise ValueError(f"{name} applies only to --space fair (the paper's study tunes Eq 9's FoD of the "
+                             "paper's controllers, the CTC unbounded)")
     from .protocol import Protocol
     from .study import run_study, study_files
 
