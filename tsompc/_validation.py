@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["positive_scalar", "nonnegative_scalar", "scalar_in", "finite_array", "as_batch", "positive_int",
-           "check_samples", "sample_time", "bounded_positive", "MAX_SAMPLES", "TS_RANGE"]
+           "check_samples", "sample_time", "bounded_positive", "flag", "one_of", "MAX_SAMPLES", "TS_RANGE"]
 
 #: Allowed sampling periods in s: from 1 us (below it the MPC's input matrix ``B_d ~ Ts`` and
 #: its Hessian underflow to singular) to 10 s (far slower than the arm's dynamics).
@@ -92,6 +92,33 @@ def check_samples(n_samples: int, n_loops: int = 1, what: str = "duration / Ts")
                          "(shorten the duration, sample more slowly or split the population)")
 
 
+def flag(name: str, value) -> bool:
+    """Return ``value`` as a bool, or raise if it is not ``True`` or ``False`` (a string such as
+    ``"no"``, or the number 1, is not one: ``bool("no")`` would be True)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False; got {value!r}")
+    return bool(value)
+
+
+def one_of(name: str, value, allowed) -> object:
+    """Return ``value``, or raise if it is not one of ``allowed`` (the message lists them)."""
+    allowed = tuple(allowed)
+    try:
+        ok = any(type(value) is type(a) and value == a for a in allowed) or \
+            (isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+             and any(isinstance(a, int) and not isinstance(a, bool) and value == a for a in allowed))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
+    return value
+
+
+def _short(value, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
 def positive_int(name: str, value, minimum: int = 1) -> int:
     """Return ``value`` as an int, or raise if it is not an integer >= ``minimum``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
@@ -107,7 +134,12 @@ def finite_array(name: str, value, shape_tail: tuple[int, ...] | None = None) ->
     Raises ``ValueError`` naming ``name`` when the shape is wrong or an entry is
     NaN or infinite.
     """
-    arr = np.asarray(value, dtype=float)
+    if value is None or isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be a number or an array of numbers; got {_short(value)}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or an array of numbers; got {_short(value)}") from None
     if shape_tail is not None:
         k = len(shape_tail)
         if arr.ndim < k or arr.shape[arr.ndim - k:] != tuple(shape_tail):

@@ -698,7 +698,10 @@ class CondensedMPC:
         bounds = np.array([positive_scalar("q_bound", q_bound)] * 2 + [positive_scalar("qd_bound", qd_bound)] * 2)
         P = self.n_agents
         if not isinstance(plant, Plant):
-            raise ValueError("plant must be a tsompc.plant.Plant")
+            raise ValueError(f"plant must be a tsompc.plant.Plant; got {type(plant).__name__}")
+        if not isinstance(reference, Trajectory):
+            raise ValueError(f"reference must be a tsompc.trajectories.Trajectory (e.g. step()); "
+                             f"got {type(reference).__name__}")
         if plant.n_plants not in (1, P):
             raise ValueError(f"plant holds {plant.n_plants} arms but the controller drives {P} loops")
         if abs(plant.Ts - self.Ts) > 1e-15 * self.Ts:

@@ -116,8 +116,12 @@ def paper_weights(Q1, Q2, R1, R2, *, reading: str) -> tuple[np.ndarray, np.ndarr
     """
     if reading not in WEIGHT_READINGS:
         raise ValueError(f"reading must be one of {WEIGHT_READINGS}; got {reading!r}")
-    vals = np.broadcast_arrays(*(finite_array(n, v) for n, v in
-                                 (("Q1", Q1), ("Q2", Q2), ("R1", R1), ("R2", R2))))
+    arrays = [finite_array(n, v) for n, v in (("Q1", Q1), ("Q2", Q2), ("R1", R1), ("R2", R2))]
+    try:
+        vals = np.broadcast_arrays(*arrays)
+    except ValueError:
+        raise ValueError("Q1, Q2, R1, R2 must be numbers or arrays of one value per agent of one length; got shapes "
+                         + ", ".join(f"{n} {a.shape}" for n, a in zip(("Q1", "Q2", "R1", "R2"), arrays))) from None
     for name, v in zip(("Q1", "Q2", "R1", "R2"), vals):
         if v.ndim > 1:
             raise ValueError(f"{name} must be a number or a 1-D array of one value per agent; got shape {v.shape}")

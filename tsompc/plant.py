@@ -179,9 +179,12 @@ class Plant:
     def __init__(self, arm: TwoLinkArm | Sequence[TwoLinkArm] = TwoLinkArm(), Ts: float = 0.01,
                  rtol: float = 1e-9, atol: float = 1e-9, max_substeps: int = 100_000,
                  integrator: str = "dopri"):
-        arms = [arm] if isinstance(arm, TwoLinkArm) else list(arm)
+        try:
+            arms = [arm] if isinstance(arm, TwoLinkArm) else list(arm)
+        except TypeError:                          # None, a number: not a sequence of arms
+            arms = []
         if not arms or not all(isinstance(a, TwoLinkArm) for a in arms):
-            raise ValueError("arm must be a TwoLinkArm or a non-empty sequence of TwoLinkArm")
+            raise ValueError(f"arm must be a TwoLinkArm or a non-empty sequence of TwoLinkArm; got {arm!r:.80}")
         self.arms = arms
         self.Ts = sample_time(Ts)
         self.rtol = positive_scalar("rtol", rtol)

@@ -48,7 +48,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from ._validation import positive_int, positive_scalar
+from ._validation import check_samples, finite_array, positive_int, positive_scalar, sample_time
 from .arm import TwoLinkArm
 from .closed_loop import Response, simulate
 from .condensed import CondensedMPC
@@ -259,6 +259,12 @@ class Protocol:
             s(self, "ctc_u_max", positive_scalar("ctc_u_max", self.ctc_u_max))
         for name in ("Ts", "u_max", "duration", "trajectory_duration", "eta"):
             s(self, name, positive_scalar(name, getattr(self, name)))
+        s(self, "Ts", sample_time(self.Ts))
+        for name in ("duration", "trajectory_duration"):          # refused now, not at the first simulation
+            value = getattr(self, name)
+            if value < self.Ts:
+                raise ValueError(f"{name} must be at least one sample, Ts = {self.Ts:g} s; got {value!r}")
+            check_samples(math.ceil(value / self.Ts), what=f"{name} / Ts")
         s(self, "transient", positive_scalar("transient", self.transient))
         if self.transient >= self.trajectory_duration:
             raise ValueError(f"transient must be shorter than trajectory_duration = {self.trajectory_duration}; "
@@ -456,16 +462,34 @@ def fod_objective(protocol: Protocol, kind: str):
     return mpc_objective(protocol) if kind == "mpc" else ctc_objective(protocol)
 
 
+def _the_protocol(protocol) -> "Protocol":
+    if not isinstance(protocol, Protocol):
+        raise TypeError(f"protocol must be a tsompc.protocol.Protocol; got {type(protocol).__name__} {protocol!r:.60}")
+    return protocol
+
+
+def _designs(X, names) -> np.ndarray:
+    """``X`` as a finite (m, 4) array of designs (a (4,) row is one design), or ValueError naming X."""
+    arr = finite_array("X", X)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != len(names) or arr.shape[0] == 0:
+        raise ValueError(f"X must hold one design per row, shape (m, {len(names)}) with columns "
+                         f"{', '.join(names)}; got shape {np.shape(X)}")
+    return arr
+
+
 def mpc_objective(protocol: Protocol):
     """The FoD of MPC designs as a population-vectorised function ``f(X (m, 4)) -> (m,)``.
 
     ``X`` holds ``(Q1, Q2, R1, R2)`` per row; all m closed loops are simulated together on
     the unit step of both joints for ``protocol.duration`` seconds.
     """
+    protocol = _the_protocol(protocol)
     plant, ref = protocol.plant(), step()
 
     def f(X):
-        return demerit(closed_loop(protocol.mpc(X), plant, ref, protocol.duration), protocol)
+        return demerit(closed_loop(protocol.mpc(_designs(X, MPC_PARAMETERS)), plant, ref, protocol.duration), protocol)
 
     return f
 
@@ -475,10 +499,11 @@ def ctc_objective(protocol: Protocol):
 
     ``X`` holds ``(kp1, kd1, kp2, kd2)`` per row (see :data:`CTC_PARAMETERS`).
     """
+    protocol = _the_protocol(protocol)
     plant, ref = protocol.plant(), step()
 
     def f(X):
-        return demerit(closed_loop(protocol.ctc(X), plant, ref, protocol.duration), protocol)
+        return demerit(closed_loop(protocol.ctc(_designs(X, CTC_PARAMETERS)), plant, ref, protocol.duration), protocol)
 
     return f
 

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import finite_array, nonnegative_scalar, scalar_in
+from .._validation import finite_array, flag, nonnegative_scalar, scalar_in
 from ..arm import LENGTH_RANGE, MASS_RANGE
 from ..names import ROBOT_NAMES
 
@@ -48,6 +48,16 @@ GRAVITY = 9.81
 UR5_START = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
 #: Rated payload of the UR5 in kg (Universal Robots' data sheet).
 UR5_RATED_PAYLOAD = 5.0
+
+#: Allowed payloads in kg: 0 to 100 kg, the top of the arm's point masses (:data:`tsompc.arm.MASS_RANGE`,
+#: inside which D(q) is inverted accurately) and 20 times the UR5's rated 5 kg; beyond it no joint's
+#: torque limit holds the arm and the inertia's condition number leaves the model's accuracy.
+PAYLOAD_RANGE = (0.0, 100.0)
+
+
+def _payload(value) -> float:
+    nonnegative_scalar("payload", value)
+    return scalar_in("payload", value, *PAYLOAD_RANGE, "kg")
 #: Names accepted by :func:`robot_by_name`.
 ROBOTS = ROBOT_NAMES
 
@@ -137,9 +147,9 @@ class Robot:
     def with_payload(self, payload: float) -> "Robot":
         """The same robot with ``payload`` kg at its tool frame instead of its current payload.
 
-        Raises ``ValueError`` if ``payload`` is not a finite number >= 0.
+        Raises ``ValueError`` if ``payload`` is not a finite number in :data:`PAYLOAD_RANGE` (kg).
         """
-        payload = nonnegative_scalar("payload", payload)
+        payload = _payload(payload)
         model = _pin().Model(self.model)
         _add_point_mass(model, self.tool_frame, payload - self.payload)
         return Robot(self.name, model, self.q_min, self.q_max, self.qd_max, self.u_max, self.q0, self.gravity,
@@ -192,7 +202,7 @@ def two_link(vertical: bool = False, payload: float = 0.0, *, l1: float = 0.8, l
         vertical plane, gravity ``(0, -9.81, 0)`` m/s^2 in the plane of motion (``q = 0``
         points the arm horizontally, ``q1 = -pi/2`` hangs it down).
     payload : float, optional
-        Point mass in kg at the tip (added to ``m2``), default 0.
+        Point mass in kg at the tip (added to ``m2``), default 0, in :data:`PAYLOAD_RANGE` ``[0, 100]`` kg.
     l1, l2, m1, m2 : float, optional
         Link lengths (m) and point masses (kg) of :class:`tsompc.arm.TwoLinkArm` (defaults 0.8,
         0.4, 0.1, 0.1), in the same ranges.
@@ -203,10 +213,12 @@ def two_link(vertical: bool = False, payload: float = 0.0, *, l1: float = 0.8, l
     pose is ``q = 0`` in both planes (in the vertical plane the horizontal arm, where gravity
     loads the shoulder most).  The rated payload is ``m2`` (doubling the tip mass).
     """
-    pin = _pin()
+    vertical = flag("vertical", vertical)
+    payload = _payload(payload)
     lengths = [scalar_in(n, v, *LENGTH_RANGE, "m") for n, v in (("l1", l1), ("l2", l2))]
     masses = [scalar_in(n, v, *MASS_RANGE, "kg") for n, v in (("m1", m1), ("m2", m2))]
     u_max = scalar_in("u_max", u_max, 0.0, 1e9, "N m", low_open=True)
+    pin = _pin()
     model = pin.Model()
     model.name = "two-link"
     parent = 0
@@ -219,7 +231,7 @@ def two_link(vertical: bool = False, payload: float = 0.0, *, l1: float = 0.8, l
         parent, offset = jid, np.array([length, 0.0, 0.0])
     model.addFrame(pin.Frame("tool", parent, pin.SE3(np.eye(3), offset), pin.FrameType.OP_FRAME))
     _set_gravity(model, vertical, (0.0, -GRAVITY, 0.0))
-    payload = nonnegative_scalar("payload", payload)
+    payload = _payload(payload)
     _add_point_mass(model, "tool", payload)
     lo, hi, vmax, umax = _limits(model)
     name = "two-link-vertical" if vertical else "two-link"
@@ -235,14 +247,16 @@ def ur5(joints: int = 6, payload: float = 0.0, gravity: bool = True) -> Robot:
         6 (default): the full arm.  3: shoulder pan, shoulder lift and elbow, with the wrist
         joints locked at :data:`UR5_START` (``pinocchio.buildReducedModel``).
     payload : float, optional
-        Point mass in kg at the ``tool0`` frame (default 0; rated 5 kg).
+        Point mass in kg at the ``tool0`` frame (default 0; rated 5 kg), in :data:`PAYLOAD_RANGE` ``[0, 100]`` kg.
     gravity : bool, optional
         Gravity ``(0, 0, -9.81)`` on (default) or off.
     """
+    if isinstance(joints, (bool, np.bool_)) or not isinstance(joints, (int, np.integer)) or joints not in (3, 6):
+        raise ValueError(f"joints must be the integer 3 or 6; got {joints!r}")
+    joints = int(joints)
+    payload = _payload(payload)
+    gravity = flag("gravity", gravity)
     pin = _pin()
-    if joints not in (3, 6) or isinstance(joints, bool):
-        raise ValueError(f"joints must be 3 or 6; got {joints!r}")
-    payload = nonnegative_scalar("payload", payload)
     model = pin.buildModelFromUrdf(str(example_robot_data_path("ur_description/urdf/ur5_robot.urdf")))
     if joints == 3:
         locked = [model.getJointId(n) for n in ("wrist_1_joint", "wrist_2_joint", "wrist_3_joint")]
