@@ -86,10 +86,10 @@ def test_progress_bar_goes_to_stderr(runs):
 
 @pytest.mark.parametrize("args, match", [
     (["--trials", "0"], "trials must be an integer >= 1"),
-    (["--n-agents", "1"], "n_agents must be an integer >= 2"),
+    (["--n-agents", "1"], "--n-agents must be an integer >= 2"),
     (["--jobs", "0"], "--jobs must be an integer >= 1, or -1 for all cores"),
     (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler (a dask scheduler address) needs --backend dask"),
-    (["--seed", "-1"], "root_seed must be an integer >= 0"),
+    (["--seed", "-1"], "--seed must be an integer >= 0"),
 ])
 def test_bad_arguments_exit_with_status_2(args, match, tmp_path, capsys):
     assert main(["reproduce", *args, "--out", str(tmp_path)]) == 2
@@ -210,7 +210,7 @@ def test_study_writes_resumes_and_stamps_provenance(tmp_path):
     (["--budget", "0"], "--budget must be an integer >= 1"),
     (["--budget", "1501"], "--budget must be at most n_agents x n_iter = 1500; got 1501"),
     (["--n-agents", "4", "--n-iter", "2", "--budget", "9"], "--budget must be at most n_agents x n_iter = 8; got 9"),
-    (["--n-agents", "1"], "n_agents must be an integer >= 2"),
+    (["--n-agents", "1"], "--n-agents must be an integer >= 2"),
 ])
 def test_study_bad_arguments_exit_with_status_2(args, match, tmp_path, capsys):
     assert main(["study", "--out", str(tmp_path), *args]) == 2

@@ -199,7 +199,7 @@ def test_the_command_runs_a_tiny_study_and_refuses_bad_options(tmp_path, capsys)
     assert main([*base, "--n-agents", "4", "--n-iter", "2"]) == 0
     assert len(S.load_robots(tmp_path / S.ROBOTS_FILE)) == 1
     assert main([*base, "--fronts", "--budget", "5"]) == 2
-    assert "--budget, --n-agents and --n-iter do not apply to --fronts" in capsys.readouterr().err
+    assert "--budget does not apply to --fronts" in capsys.readouterr().err
     assert STUDY_OPTIMIZERS.index("tso") == 0
 
 
