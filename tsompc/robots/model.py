@@ -252,7 +252,7 @@ def ur5(joints: int = 6, payload: float = 0.0, gravity: bool = True) -> Robot:
         Gravity ``(0, 0, -9.81)`` on (default) or off.
     """
     if isinstance(joints, (bool, np.bool_)) or not isinstance(joints, (int, np.integer)) or joints not in (3, 6):
-        raise ValueError(f"joints must be the integer 3 or 6; got {joints!r}")
+        raise ValueError(f"joints must be 3 or 6 (an integer); got {joints!r}")
     joints = int(joints)
     payload = _payload(payload)
     gravity = flag("gravity", gravity)
