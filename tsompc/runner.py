@@ -43,6 +43,7 @@ import functools
 import hashlib
 import json
 import os
+import re
 import signal
 import socket
 import sys
@@ -135,12 +136,28 @@ def check_engine(backend: str = "loky", jobs=1, scheduler: str | None = None, *,
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
         raise ValueError(f"{prefix}scheduler must be a dask scheduler address such as tcp://host:8786; "
                          f"got {scheduler!r}")
+    if scheduler is not None:
+        _probe(scheduler)
     if backend == "dask":
         try:
             import distributed  # noqa: F401
         except ImportError:
             raise ValueError("backend 'dask' needs dask.distributed: pip install 'tsompc[dask]'") from None
     return jobs
+
+
+def _probe(scheduler: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Refuse at once a ``tcp://host:port`` scheduler address where nothing listens (a TCP connect within
+    ``timeout`` s, before dask is even imported); other schemes are left to :func:`_connect`."""
+    match = re.fullmatch(r"(?:tcp://)?\[?([^\]/]+?)\]?:(\d+)/?", scheduler.strip())
+    if match is None:
+        return
+    try:
+        socket.create_connection((match[1], int(match[2])), timeout=timeout).close()
+    except OSError as exc:
+        raise EngineError("scheduler", f"{scheduler!r}: no dask scheduler answered within {timeout:g} s "
+                                       f"({exc.strerror or type(exc).__name__}); start one there (dask scheduler) "
+                                       "or give another address") from None
 
 
 def _shutdown_loky(kill_workers: bool = False) -> None:
