@@ -25,9 +25,12 @@ Six layout detectors (issues 12 and 24) report what a reader should not see; eac
   overflow visible or hidden: spilled or clipped), and every scroll box of the article
   (``overflow-x: auto`` or ``scroll``, such as the box ``book/_static/tsompc.css`` puts around a cell's
   HTML output) whose content is wider than the box: a table that scrolls in its own box is, for a
-  reader, a cut-off table (issue 24).  Math is exempt from the box tests (MathJax's glyphs
-  overhang the theme's overflow-hidden ``span.math`` by a few px; a display equation scrolls in
-  MathJax's own box), not from the column test;
+  reader, a cut-off table (issue 24).  Every display equation (MathJax's
+  ``mjx-container[display="true"]``) whose typeset formula (``mjx-math``) is wider than the
+  container's box by more than 1 px, scrolled or clipped: a reader at 1280 px sees only its left
+  part (issue 24: the key is ``equation#ID`` of the labelled equation, or ``equation``).  Inline math
+  alone is exempt from the box tests (MathJax's glyphs overhang the theme's overflow-hidden
+  ``span.math`` by a few px), not from the column test;
 - ``caption``: an ``<img>`` of a cell output, or a ``<figure>``, without a non-empty ``<figcaption>``;
 - ``assert``: a visible line of code (``<pre>``) holding an ``assert`` statement; code collapsed by
   ``hide-input`` or removed by ``remove-input``/``remove-cell`` is not visible;
@@ -306,6 +309,22 @@ _LAYOUT_REPORT = r"""() => {
                 detail: `content ${el.scrollWidth} px wide in a box of ${el.clientWidth} px (overflow-x ${cs.overflowX})`});
     }
   }
+  // (a1) a display equation wider than its box: MathJax scrolls it in its own container (or, with
+  // another overflow setting, the theme's overflow-hidden div.math clips it); either way the reader sees
+  // its left part only. The tolerance is 1 px, as for every other box.
+  for (const c of article.querySelectorAll('mjx-container[display="true"]')) {
+    if (!visible(c)) continue;
+    const m = c.querySelector("mjx-math");
+    const formula = m ? m.getBoundingClientRect().width : c.scrollWidth;
+    const width = Math.max(formula, c.scrollWidth);
+    if (c.clientWidth > 0 && width > c.clientWidth + 1) {
+      const holder = c.closest("[id]");
+      const id = holder && holder.id.startsWith("equation-") ? "#" + holder.id : "";
+      reported.push(c);
+      out.push({detector: "wide", key: `${section(c)} equation${id}`,
+                detail: `display equation ${Math.round(width)} px wide in a box of ${c.clientWidth} px`});
+    }
+  }
   // (a2) wide inside a scroll box: a table (or any content) that scrolls in its own box is, for a reader,
   // a cut-off table; every box of the article that can scroll horizontally and does is a finding
   for (const el of article.querySelectorAll("*")) {
@@ -553,6 +572,14 @@ _LAYOUT = f"""<!DOCTYPE html>
   <div class="own-box" style="overflow-x: auto"><div style="width: 1500px">scrolls in its own box</div></div>
   <div class="cell_input"><pre>{"x = 1; " * 150}</pre></div>
 </section>
+<section id="equations">
+  <div id="equation-too-wide"><mjx-container display="true" style="display: block; overflow-x: auto"><mjx-math
+    style="display: inline-block; width: 900px">a formula wider than the column</mjx-math></mjx-container></div>
+  <div><mjx-container display="true" style="display: block; overflow-x: auto"><mjx-math
+    style="display: inline-block; width: 1200px">an unlabelled one</mjx-math></mjx-container></div>
+  <div id="equation-fits"><mjx-container display="true" style="display: block; overflow-x: auto"><mjx-math
+    style="display: inline-block; width: 600px">a formula that fits</mjx-math></mjx-container></div>
+</section>
 <section id="figures">
   <div class="cell_output"><img src="{_PNG}" width="100" height="50"></div>
   <figure id="fig-ok"><img src="{_PNG}" width="100" height="50"><figcaption>Plot 1: a caption</figcaption></figure>
@@ -596,13 +623,15 @@ def test_the_layout_detectors_catch_broken_pages(site, browser):
         ("wide", "#wide div.too-wide"), ("wide", "#wide div.clipping"),
         ("caption", "#figures img"), ("caption", "#figures figure#fig-empty"),
         ("wide", "#wide div.output.text_html"), ("wide", "#wide div.own-box"),
+        ("wide", "#equations equation#equation-too-wide"), ("wide", "#equations equation"),
         ("assert", 'assert x == 1, "shown to readers"'),
         ("small", "#text p.tiny"), ("colon", "#colon The checks of this page:"),
         ("colon", "#colon The replay agrees within the tolerance:"),
         ("range", "#text 0.070 and 0.070"), ("range", "#text 5 to 5")]), "\n".join(f"{f['detector']}: {f['key']} ({f['detail']})" for f in layout)
     # the comparison with the known list: a new finding and a fixed entry both fail
     known = {"_layout.html": {"wide": {"#wide div.too-wide": 1, "#wide div.clipping": 1,
-                                       "#wide div.output.text_html": 1, "#wide div.own-box": 1},
+                                       "#wide div.output.text_html": 1, "#wide div.own-box": 1,
+                                       "#equations equation#equation-too-wide": 1, "#equations equation": 1},
                               "colon": {"#colon The checks of this page:": 1, "#colon The replay agrees within the tolerance:": 1},
                               "range": {"#text 0.070 and 0.070": 1, "#text 5 to 5": 1},
                               "caption": {"#figures img": 1, "#figures figure#fig-empty": 1},
