@@ -33,7 +33,7 @@ def test_status_table_names_the_cells_without_a_value():
     t = status_table(surf, "TSO-MPC", "fod", digits=2)
     assert t.shape == (3, 4) and t.index.tolist() == [-50.0, 0.0, 50.0] and t.columns.tolist() == [-20.0, 0.0, 20.0, 40.0]
     assert t.loc[-50.0, -20.0] == "diverged"                       # c = 0.32
-    assert t.loc[-50.0, 0.0] == "unsettled"                        # c = 0.5
+    assert t.loc[-50.0, 0.0] == "never settled"                    # c = 0.5, in the book's words
     assert t.loc[0.0, 0.0] == "0.15" and t.loc[50.0, 40.0] == "0.21"
     assert all(len(v) == 4 for v in t.to_numpy().ravel() if v[0].isdigit())   # the same number of digits
     assert status_table(surf, "TSO-MPC", "fod", step=2).shape == (2, 2)

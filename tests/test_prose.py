@@ -91,3 +91,16 @@ def test_error_case_one_format_for_a_parameter_error():
     assert prose.error_case(-0.0) == "nominal"
     with pytest.raises(ValueError, match="e must be a finite fraction"):
         prose.error_case(math.nan)
+
+
+def test_one_vocabulary_for_missing_values_and_loop_outcomes():
+    assert prose.MISSING == "–" and prose.NEVER == "never" and prose.fod(np.inf) == "∞"
+    assert [prose.outcome(s) for s in ("settled", "unsettled", "tracking", "ok", "diverged", "failed")] == [
+        "settled", "never settled", "ran to the end", "ran to the end", "diverged", "QP failed"]
+    with pytest.raises(ValueError, match="status must be one of"):
+        prose.outcome("fine")
+    assert prose.loop_outcome(True, True, True) == "QP failed"
+    assert prose.loop_outcome(False, True, False) == "diverged"
+    assert prose.loop_outcome(False, False, True) == "settled"
+    assert prose.loop_outcome(False, False, False) == "never settled"
+    assert prose.loop_outcome(False, False) == "ran to the end"

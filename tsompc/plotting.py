@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ._validation import positive_int
-from .prose import sci
+from .prose import outcome, sci
 from .robustness import ROBUSTNESS_CONTROLLERS, _controllers, inertia_scale, surface_matrix
 
 __all__ = ["BOOK_STYLE", "BODY_FONT_PX", "COLUMN_PX", "FIGURE_DPI", "FIGURE_WIDTH", "FONT_PT", "MAX_PANELS_PER_ROW",
@@ -298,7 +298,8 @@ STATUS_LABELS = {"unsettled": "never settles in the run", "diverged": "diverged"
 
 def status_table(frame: pd.DataFrame, controller: str, column: str, status: str = "step_status",
                  ok: str = "settled", digits: int = 3, step: int = 1) -> pd.DataFrame:
-    """One column of a surface as a table of strings, each cell without a value named by its status.
+    """One column of a surface as a table of strings, each cell without a value named by its outcome
+    in the book's words (:func:`tsompc.prose.outcome`: "never settled", "diverged", "QP failed").
 
     Parameters
     ----------
@@ -325,7 +326,7 @@ def status_table(frame: pd.DataFrame, controller: str, column: str, status: str 
     values = surface_matrix(frame, controller, column)
     states = surface_matrix(frame, controller, status)
     text = values.apply(lambda col: col.map(lambda v: f"{v:.{digits}f}"))
-    out = text.where(states == ok, states)
+    out = text.where(states == ok, states.apply(lambda col: col.map(outcome)))
     return out.iloc[::step, ::step]
 
 

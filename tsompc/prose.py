@@ -14,6 +14,15 @@ One home for each kind of number the book prints (issue 24):
 - :func:`error_case` -- a relative parameter error: ``"+50 %"``, ``"−50 %"``, ``"nominal"`` for 0;
 - :func:`sci_text` -- a text with numbers in e-notation rewritten as :func:`sci` does.
 
+And one vocabulary for what is not a number (issue 24):
+
+- :data:`MISSING` -- ``"–"`` (an en dash): a value that does not apply or does not exist (the
+  steady-state error of a loop that stopped, a parameter a controller does not have);
+- :data:`NEVER` -- ``"never"``: a time (a settling time, an iteration) that is never reached;
+- ``"∞"`` -- an infinite figure of demerit (:func:`fod`);
+- :func:`outcome` -- a closed loop's outcome: ``"settled"``, ``"never settled"``, ``"ran to the end"``
+  (a trajectory run that neither diverged nor stopped), ``"diverged"``, ``"QP failed"``.
+
 And the phrases whose generated forms read as nonsense when two ends meet or a count is 0 or 1:
 
 - :func:`span` -- ``"0.070 to 0.075"``, or ``"0.070"`` when both ends read the same;
@@ -37,6 +46,36 @@ _SUP = str.maketrans("-+0123456789", "⁻⁺⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 #: Below this a p value reads "<10⁻⁴".
 P_FLOOR = 1e-4
+
+#: A value that does not apply or does not exist, in every table and sentence of the book.
+MISSING = "–"
+#: A time (or an iteration) never reached.
+NEVER = "never"
+#: The book's word for each status of a closed loop (the statuses of :mod:`tsompc.robustness` and the rest).
+OUTCOMES = {"settled": "settled", "unsettled": "never settled", "tracking": "ran to the end",
+            "ok": "ran to the end", "diverged": "diverged", "failed": "QP failed"}
+
+
+def outcome(status: str) -> str:
+    """A loop's status (``"settled"``, ``"unsettled"``, ``"tracking"``, ``"ok"``, ``"diverged"``, ``"failed"``)
+    as the book writes it: ``"settled"``, ``"never settled"``, ``"ran to the end"``, ``"diverged"``,
+    ``"QP failed"`` (the MPC's QP solve failed and stopped the loop)."""
+    try:
+        return OUTCOMES[str(status)]
+    except KeyError:
+        raise ValueError(f"status must be one of {sorted(OUTCOMES)}; got {status!r}") from None
+
+
+def loop_outcome(failed: bool, diverged: bool, settled: bool | None = None) -> str:
+    """The outcome of one loop from its flags: ``"QP failed"`` before ``"diverged"``; otherwise
+    ``"settled"``/``"never settled"`` on a step (``settled`` given), ``"ran to the end"`` on a trajectory."""
+    if failed:
+        return OUTCOMES["failed"]
+    if diverged:
+        return OUTCOMES["diverged"]
+    if settled is None:
+        return OUTCOMES["tracking"]
+    return OUTCOMES["settled" if settled else "unsettled"]
 
 
 def _real(x, name: str) -> float:
