@@ -410,26 +410,12 @@ def test_book_tables_recompute_within_the_contract():
     sensitivity gives it (the designs moved by ±1 and ±3 ulps; a diverged or stopped loop's values are
     chaotic): well-conditioned values within rtol 1e-9, atol 1e-12 on any platform."""
     from tsompc import tables
-    from tsompc.protocol import PARAMETER_COLUMNS
-    from tsompc.reproducibility import assert_frame_by_class, conditioning, recorded_platform
-    from tsompc.robustness import robustness, robustness_scan, robustness_summary, stopped_values
-    from tsompc.tracking import fourier_tracking, tracking_summary
-    from tsompc.tuning import table2
+    from tsompc.reproduce import conditioned_tables
+    from tsompc.reproducibility import assert_frame_by_class, recorded_platform
 
-    protocol = Protocol()
-    designs = tables.load(_DATA / "table1.csv")[["controller", *PARAMETER_COLUMNS]]
     recorded = recorded_platform(tables.provenance(_DATA / "table1.csv"))
-    cases = {
-        "table2.csv": (lambda d: table2(d, protocol), None),
-        "tracking_summary.csv": (lambda d: tracking_summary(fourier_tracking(d, protocol), after=protocol.transient),
-                                 None),
-        "robustness_summary.csv": (lambda d: robustness_summary(robustness(d, protocol), protocol), stopped_values),
-        "robustness_scan.csv": (lambda d: pd.concat([robustness_scan(d, protocol, where=w) for w in ("plant", "model")],
-                                                    ignore_index=True), stopped_values),
-    }
-    counts, conds = {}, {}
-    for name, (compute, stopped) in cases.items():
-        conds[name] = cond = conditioning(compute, designs, PARAMETER_COLUMNS, stopped=stopped)
+    counts, conds = {}, conditioned_tables(_DATA)
+    for name, cond in conds.items():
         stored = tables.load(_DATA / name)[cond.reference.columns]
         counts[name] = assert_frame_by_class(cond.reference, stored, cond, recorded, what=name)
     # the diverging -50 % loops are never well-conditioned; the nominal and +50 % ones are

@@ -162,3 +162,16 @@ def test_show_table_transposed():
         show_table(pd.DataFrame({"controller": ["a", "a"], "x": [1, 2]}), transpose="quantity")
     with pytest.raises(ValueError, match="transpose must be a non-empty header text"):
         show_table(frame, transpose="")
+
+
+def test_show_matrix_typesets_numbers_without_reprs():
+    from tsompc.plotting import show_matrix
+
+    m = show_matrix("D(0)", [[0.208, 0.048], [0.048, -0.016]], "kg m^2")
+    assert repr(m) == "D(0) =\n  [ 0.208   0.048]\n  [ 0.048  −0.016]  kg m^2"
+    assert m._repr_latex_() == (r"$$D(0) = \begin{bmatrix} 0.208 & 0.048 \\ 0.048 & -0.016 \end{bmatrix}"
+                                r"\ \mathrm{kg\,m^2}$$")
+    small = show_matrix("x", [0.0, 1.5e-7])
+    assert repr(small) == "x =\n  [         0  1.500×10⁻⁷]" and r"1.500\times 10^{-7}" in small._repr_latex_()
+    with pytest.raises(ValueError, match="values must be a vector or a matrix"):
+        show_matrix("T", np.zeros((2, 2, 2)))

@@ -39,7 +39,7 @@ from .prose import outcome, sci
 from .robustness import ROBUSTNESS_CONTROLLERS, _controllers, inertia_scale, surface_matrix
 
 __all__ = ["BOOK_STYLE", "BODY_FONT_PX", "COLUMN_PX", "FIGURE_DPI", "FIGURE_WIDTH", "FONT_PT", "MAX_PANELS_PER_ROW",
-           "Table", "book_figsize", "rendered_font_px", "show_table", "use_book_style",
+           "Table", "Matrix", "book_figsize", "rendered_font_px", "show_matrix", "show_table", "use_book_style",
            "STATUS_COLOURS", "STATUS_LABELS", "STATUS_SHADES", "status_table", "surface_heatmaps"]
 
 # --- the book's figure style ---------------------------------------------------------------------------------
@@ -156,6 +156,48 @@ class Table:
 
     def __repr__(self) -> str:
         return self.text.to_string(index=False)
+
+
+class Matrix:
+    """A matrix for readers (see :func:`show_matrix`): typeset by MathJax in the book (``text/latex``), as
+    rows of numbers in plain text elsewhere (what nbval compares)."""
+
+    def __init__(self, name: str, values, unit: str = "", digits: int = 4):
+        self.name, self.unit = name, unit
+        a = np.atleast_2d(np.asarray(values, dtype=float))
+        if a.ndim != 2:
+            raise ValueError(f"values must be a vector or a matrix; got shape {np.shape(values)}")
+        self.cells = [[_entry(v, digits) for v in row] for row in a]
+
+    def _repr_latex_(self) -> str:
+        rows = r" \\ ".join(" & ".join(c.replace("−", "-").replace("×10", r"\times 10^{").replace("⁻", "-")
+                                       .translate(_FROM_SUP) + ("}" if "×10" in c else "") for c in row)
+                             for row in self.cells)
+        unit = r"\ \mathrm{" + self.unit.replace(" ", r"\,") + "}" if self.unit else ""
+        return rf"$${self.name} = \begin{{bmatrix}} {rows} \end{{bmatrix}}{unit}$$"
+
+    def __repr__(self) -> str:
+        width = max(len(c) for row in self.cells for c in row)
+        body = "\n".join("  [" + "  ".join(c.rjust(width) for c in row) + "]" for row in self.cells)
+        return f"{self.name} =\n{body}" + (f"  {self.unit}" if self.unit else "")
+
+
+_FROM_SUP = str.maketrans("⁰¹²³⁴⁵⁶⁷⁸⁹", "0123456789")
+
+
+def _entry(v: float, digits: int) -> str:
+    if v == 0:
+        return "0"
+    if 1e-3 <= abs(v) < 1e4:
+        text = f"{v:.{digits}g}"
+        return text.replace("-", "−")
+    return sci(v, digits - 1).replace("-", "−")
+
+
+def show_matrix(name: str, values, unit: str = "", digits: int = 4) -> Matrix:
+    """``values`` (a vector or a matrix) as ``name = [...]`` for readers: a typeset matrix in the book,
+    ``digits`` significant digits, exact zeros as 0, minus signs, never e-notation; ``unit`` after it."""
+    return Matrix(name, values, unit, digits)
 
 
 def _missing(v) -> bool:

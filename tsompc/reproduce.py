@@ -17,7 +17,7 @@ from .robustness import robustness, robustness_frame, robustness_scan, robustnes
 from .tracking import fourier_tracking, reference_frame, response_frame, step_responses, tracking_summary
 from .tuning import convergence, replay, run_trials, table1, table2, trials_frame
 
-__all__ = ["reproduce"]
+__all__ = ["reproduce", "recomputations", "conditioned_tables"]
 
 
 def reproduce(protocol: Protocol | None = None, *, jobs: int = 1, backend: str = "loky",
@@ -59,3 +59,34 @@ def reproduce(protocol: Protocol | None = None, *, jobs: int = 1, backend: str =
                                             ignore_index=True), protocol),
         "robustness_summary": stamp(robustness_summary(rob, protocol), protocol),
     }
+
+
+def recomputations(protocol: Protocol | None = None) -> dict:
+    """The stored tables that are simulations of the stored designs, each as ``(compute, stopped)``:
+    ``compute(designs) -> DataFrame`` recomputes the file's table from Table 1's designs, ``stopped`` the
+    values of loops that diverged or stopped (:func:`tsompc.robustness.stopped_values`) or None."""
+    from .robustness import stopped_values
+
+    protocol = Protocol() if protocol is None else protocol
+    return {
+        "table2.csv": (lambda d: table2(d, protocol), None),
+        "tracking_summary.csv": (lambda d: tracking_summary(fourier_tracking(d, protocol), after=protocol.transient),
+                                 None),
+        "robustness_summary.csv": (lambda d: robustness_summary(robustness(d, protocol), protocol), stopped_values),
+        "robustness_scan.csv": (lambda d: pd.concat([robustness_scan(d, protocol, where=w) for w in ("plant", "model")],
+                                                    ignore_index=True), stopped_values),
+    }
+
+
+def conditioned_tables(data, protocol: Protocol | None = None) -> dict:
+    """``{file: Conditioning}`` of every table of :func:`recomputations`, recomputed from the designs of
+    ``data/table1.csv`` and with those designs moved by a few ulps (:func:`tsompc.reproducibility.conditioning`):
+    the class of each value, measured."""
+    from pathlib import Path
+
+    from . import tables
+    from .reproducibility import conditioning
+
+    designs = tables.load(Path(data) / "table1.csv")[["controller", *PARAMETER_COLUMNS]]
+    return {name: conditioning(compute, designs, PARAMETER_COLUMNS, stopped=stopped)
+            for name, (compute, stopped) in recomputations(protocol).items()}
