@@ -91,16 +91,36 @@ def test_the_generated_sentences_read_in_their_degenerate_cases():
     assert A._levels_text([5.0]) == "5 N m" and A._levels_text([0.5, 500.0]) == "500 and 0.5 N m"
     assert A._levels_text([1.0, 2.0, 500.0]) == "500, 2 and 1 N m"
     one = _facts({500.0: "MPC"})
-    assert A.level_sentence(one, "itae") == "the MPC wins at 500 N m (its median ITAE 5 to 10 % below the best CTC's)"
-    assert A.best_level_sentence(one, "itae") == "the MPC's at 500 N m (by 10 % of the median ITAE)"
+    assert A.level_sentence(one, "itae") == ("the MPC wins at 500 N m (the MPC's median ITAE 5 to 10 % below the "
+                                             "optimizer's best CTC's)")
+    assert A.best_level_sentence(one, "itae") == "the MPC's at 500 N m (the MPC's median ITAE 10 % below the CTC's)"
     ties = _facts({500.0: "tie", 5.0: "tie"})
     assert A.level_sentence(ties, "itae") == "neither optimizer finds a significant difference at 500 and 5 N m"
     assert A.best_level_sentence(ties, "fod") == "no significant difference at 500 and 5 N m"
-    assert A.short_answer(ties) == ("the best-tuned forms' time-weighted absolute error favours neither "
-                                    "significantly at 500 and 5 N m (the fastest step: 4 samples at 500 N m)")
-    assert A.short_answer(_facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"})).endswith(
-        "favours the MPC at 500 N m, the CTC at 5 N m and neither significantly at 1 N m (the fastest step: 4 samples at 500 N m)")
+    assert A.short_answer(ties) == ("in each family's best-tuned cell the MPC's median ITAE is 10 % below the CTC's "
+                                    "at 500 N m (not significant), where the fastest step takes 4 samples, and 10 % "
+                                    "below it at every lower limit (at none significantly)")
+    # the lead below 500 N m is named with its size, whatever its significance: no reading as parity
+    lead = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"}, ratios={500.0: (0.987, 1.0), 5.0: (1.21, 1.3), 1.0: (1.1, 1.2)})
+    assert A.short_answer(lead).endswith("1.3 % below the CTC's at 500 N m (significant), where the fastest step "
+                                         "takes 4 samples, and 10 to 21 % above it at every lower limit "
+                                         "(significantly at 5 N m)")
+    split = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "tie"}, ratios={500.0: (0.9, 1.0), 5.0: (1.2, 1.3), 1.0: (0.8, 1.2)})
+    assert "20 % above it at 5 N m and 20 % below it at 1 N m" in A.short_answer(split)
     mixed = _facts({500.0: "MPC", 5.0: "CTC", 1.0: "mixed"}, ratios={500.0: (0.9, 0.95), 5.0: (1.2, 1.3), 1.0: (0.8, 1.2)})
     text = A.level_sentence(mixed, "itae")
     assert text.startswith("the MPC wins at 500 N m") and "the CTC wins at 5 N m (the MPC's median ITAE 20 to 30 % above" in text
     assert text.endswith("only one of the two optimizers finds a significant difference at 1 N m") and "0 to 0" not in text
+    assert A.relative(0.9865) == "−1.3 %" and A.relative(1.21) == "+21 %" and A.relative(1.0) == "0 %"
+
+
+def test_rule_labels_name_the_optimizers_behind_a_verdict():
+    good, bad = list(np.linspace(1.0, 1.9, 10)), list(np.linspace(3.0, 3.9, 10))
+    cells = {(1.0, "tso", "mpc", "hp10"): bad, (1.0, "tso", "ctc", "clip"): good,
+             (1.0, "cmaes", "mpc", "hp10"): good, (1.0, "cmaes", "ctc", "clip"): list(np.linspace(1.05, 1.95, 10)),
+             (5.0, "tso", "mpc", "hp10"): good, (5.0, "tso", "ctc", "clip"): bad,
+             (5.0, "cmaes", "mpc", "hp10"): good, (5.0, "cmaes", "ctc", "clip"): bad}
+    lab = A.rule_labels(_runs(cells), "itae").set_index("u_max")
+    assert lab.loc[5.0, "per optimizer"] == "MPC with both optimizers" and lab.loc[5.0, "best cells"] == "MPC"
+    assert lab.loc[1.0, "per optimizer"] == "CTC with TSO only"
+    assert lab.loc[1.0, "best cells"] == "no significant difference"

@@ -66,13 +66,20 @@ def test_claims_table(facts):
     assert set(verdict.beyond()) == {"factorial", "chapter-fair", "chapter-robots", "chapter-nmpc"}
     # the front page's table reads in a minute: short cells, no e-notation
     assert not table[["paper", "ours"]].apply(lambda c: c.str.contains(r"\de[-+]\d")).any().any()
-    assert (table["ours"].str.len() <= 90).all() and (table["confidence"].str.len() <= 70).all()
+    assert (table["ours"].str.len() <= 90).all() and (table["confidence"].str.len() <= 130).all()
     fair = verdict.beyond()["chapter-fair"]
     assert "depends on the actuator's authority" in fair and "few-sample regime" in fair
+    # the best-cell rule named, the 500 N m margin and the lead below it stated, the energy under both objectives
+    assert "best-cell rule" in fair and "1.3 % below the CTC's at 500 N m" in fair
+    assert "10 to 21 % above it at every lower limit" in fair and "neither significantly" not in fair
+    assert "1.05 times" in fair and "tuned for the ITAE" in fair and "1.83 times when both are tuned for Eq 9" in fair
     assert "changes with the reference point" in fair and "neither dominates" not in fair
     robots = verdict.beyond()["chapter-robots"]
     assert "models of real manipulators" in robots and "the best-tuned CTC beats the best-tuned MPC" in robots
     assert "only TSO tunes that CTC" in robots and "beats every tuned CTC run" in robots
+    # the horizontal plane's deciding CTC cell has a negative median FoD, flagged as Eq 9's artefact
+    assert "is negative, an artefact of Eq 9" in robots and "−0.00771" in robots
+    assert "with all 3 optimizers in the vertical plane" in robots and "UR5-3" not in robots and "15-point" not in robots
 
 
 def test_every_grade_follows_the_rule():
@@ -91,6 +98,16 @@ def test_every_grade_follows_the_rule():
     table = verdict.claims_table()
     grades = table["confidence"].str.split(":").str[0]
     assert grades.isin((*verdict.CONFIDENCES, "none")).all()
+    # every row's reason opens with the rule's own criterion, in the rule's words
+    words = {"weak": ("a reading chosen on these numbers", "only "), "strong": ("lines of evidence agree, no open reading",),
+             "moderate": ("one line of evidence", "but an open convention could turn it"), "none": ("not graded",)}
+    for grade_, reason in zip(grades, table["confidence"].str.split(": ", n=1).str[1]):
+        assert any(w in reason.split(" (")[0] for w in words[grade_]), (grade_, reason)
+    for w in ("fewer than three numbers", "one line of evidence", "a figure", "a run", "lines of evidence"):
+        assert w in verdict.GRADING_RULE, w
+    for e, v in ((E(1, 2, False, False, ""), "weak"), (E(1, 4, False, True, ""), "moderate"),
+                 (E(2, 4, False, False, ""), "strong"), (E(2, 4, False, True, ""), "moderate")):
+        assert verdict.grade(e, "reproduced") == v and verdict.criteria(e, "reproduced")
     assert ((grades == "none") == (table["verdict"] == "not testable as printed")).all()
     by_claim = dict(zip(table["claim"], grades))
     assert by_claim["§4.1, Table 1 as a whole"] == "weak"                    # a reading chosen on these numbers
@@ -126,11 +143,14 @@ def test_robots_sentence_reads_in_its_degenerate_cases():
     assert "none of the 3 optimizers in the horizontal plane" in only_arm
     assert "UR5" not in only_arm and "()" not in only_arm and " ;" not in only_arm and only_arm.endswith(").")
     every = verdict.robots_sentence({"two-link": _robot(3), "ur5-6": _robot(1, ctc=0.9, mpc=0.3)})
-    assert "all 3 optimizers" in every and "on the UR5 (6 joints)" in every
+    assert "with all 3 optimizers" in every and "on the UR5, a six-joint industrial arm (6 joints)" in every
     assert "the best-tuned MPC beats the best-tuned CTC" in every and "sweep" not in every
     mixed = verdict.robots_sentence({"ur5-3": _robot(1, rate=0.05), "ur5-6": _robot(1, ctc=0.9, mpc=0.3, rate=0.05)})
     assert "the verdict is mixed" in mixed and "at 1.5 times" in mixed and "1.5 to 1.5" not in mixed
-    assert mixed.startswith("Does it carry over") and "On the UR5 (3 and 6 joints)" in mixed
+    assert mixed.startswith("Does it carry over") and "(its wrist locked: 3 joints; whole: 6)" in mixed
+    assert "negative" not in mixed                        # no negative FoD, no flag
+    flagged = verdict.robots_sentence({"two-link": _robot(2, ctc=-0.0077)})
+    assert "−0.0077" in flagged and "an artefact of Eq 9" in flagged
     with pytest.raises(ValueError, match="rob must hold"):
         verdict.robots_sentence({})
 
@@ -151,11 +171,12 @@ def test_the_grades_that_a_reading_could_touch_are_computed_from_it():
 
 def test_the_front_pages_fair_summary_reads_in_its_degenerate_cases():
     """One limit compared, no fronts, fronts with two different verdicts: no empty clause, no "1 to 1"."""
-    base = {"best_levels": {"itae": {500.0: {"answer": "MPC"}}}, "samples": {500.0: 4.0},
+    base = {"best_levels": {"itae": {500.0: {"answer": "MPC", "ratio": 0.987}}}, "samples": {500.0: 4.0},
             "energy_vs_scale": {"itae": 1.05}}
     text = verdict.fair_summary(base)
-    assert "favours the MPC at 500 N m (the fastest step: 4 samples at 500 N m)" in text and "fronts" not in text
-    assert text.endswith("to the limit.")
+    assert "the MPC's median ITAE is 1.3 % below the CTC's at 500 N m (significant), where the fastest step takes 4 samples;" in text
+    assert "fronts" not in text and "lower limit" not in text and "Eq 9" not in text
+    assert text.endswith("when both are tuned for the ITAE.")
     fronts = dict(base, fronts={500.0: {"answer": "depends on the reference"}, 10.0: {"answer": "CTC"}})
     assert verdict.fair_summary(fronts).endswith(
         "the hypervolume's verdict changes with the reference point at 500 N m and is the CTC's at 10 N m.")

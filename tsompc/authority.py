@@ -14,11 +14,13 @@ of §4.1 and the MPC whose horizon covers the bang-bang time), each tuned by TSO
 (:data:`SWEEP_OPTIMIZERS`) with 10 seeds under Eq 9 and the ITAE (:func:`tsompc.fair.run_fair`, the
 same store as the fair study: ``python -m tsompc study --space fair --u-max ...``).
 
-The verdict at a level (:func:`verdict`) compares, per optimizer, the runs of the MPC's best variant
-with those of the CTC's best variant (:func:`tsompc.fair.best_variants`: the lowest median objective)
-by A12 and Mann-Whitney, Holm-corrected over every level and optimizer of the objective. A level is
-won by a family when both optimizers favour it significantly (Holm p <= 0.05), a *tie* when neither
-does, *mixed* otherwise; the ratio of the best variants' medians says by how much. A level where the
+A verdict at a level follows one of two rules, each stated in words (:data:`RULES`) and never mixed:
+the *best-cell rule* (:func:`best_cells`, the one the front page quotes) compares each family in its
+best-tuned cell, the optimizer and variant of lowest median objective; the *per-optimizer rule*
+(:func:`verdict`) compares, per optimizer, the runs of the MPC's best variant with those of the CTC's best
+variant (:func:`tsompc.fair.best_variants`), and a level is won by a family when both optimizers favour it
+significantly. Both test by A12 and Mann-Whitney, Holm-corrected (Holm p <= 0.05); the MPC's median
+relative to the CTC's, in per cent (:func:`relative`), says by how much. A level where the
 bang-bang step takes fewer than :data:`FEW_SAMPLES` samples is in the *few-sample regime*: there both
 families are close to deadbeat and Eq 9 counts whole samples.
 """
@@ -35,7 +37,7 @@ from .prose import listing, of_total, span
 
 __all__ = ["LEVELS", "SWEEP_OPTIMIZERS", "SWEEP_SEEDS", "FEW_SAMPLES", "level_table", "sweep_runs",
            "variant_summary", "family_summary", "verdict", "best_cells", "level_verdicts", "answer_facts", "level_sentence",
-           "best_level_sentence", "answer_sentence", "short_answer"]
+           "best_level_sentence", "answer_sentence", "short_answer", "RULES", "relative", "rule_labels"]
 
 #: The common torque limits of the sweep, N m: eight levels over three decades.
 LEVELS = (0.5, 1.0, 2.0, 5.0, 10.0, 50.0, 100.0, 500.0)
@@ -46,6 +48,16 @@ SWEEP_SEEDS = 10
 SHORT_NAMES = {"clip": "plain", "scale": "scaled", "2dof": "2-DOF", "hp10": "Hp = 10", "covering": "covering"}
 #: Below this many samples of the bang-bang step a level is the few-sample regime.
 FEW_SAMPLES = 10
+#: The two verdict rules per torque limit, in words (the fair chapter labels every verdict with its rule; the front
+#: page quotes the best-cell rule).
+RULES = {
+    "best cells": ("each family in its best-tuned cell (the optimizer and variant of lowest median objective), the "
+                   "two cells' runs compared, Holm-corrected over the limits; no significant difference when Holm "
+                   "p > 0.05"),
+    "per optimizer": ("TSO and CMA-ES each tune both families, and each optimizer's best MPC variant is compared "
+                      "with its best CTC variant, Holm-corrected over every limit and optimizer; a family wins a "
+                      "limit only when both optimizers favour it significantly"),
+}
 
 
 def level_table(levels=LEVELS, protocol=FAIR_PROTOCOL) -> pd.DataFrame:
@@ -189,6 +201,16 @@ def _pct(x: float) -> str:
     return f"{v:.2g}" if v < 100 else f"{v:.0f}"
 
 
+def relative(ratio: float) -> str:
+    """The MPC's median relative to the CTC's (``ratio`` = MPC / CTC), the book's one measure of a margin of the
+    ITAE: ``"−1.3 %"`` (the MPC lower), ``"+21 %"`` (the MPC higher), ``"0 %"``."""
+    x = ratio - 1.0
+    if not np.isfinite(x):
+        return "–"
+    text = _pct(x)
+    return "0 %" if float(text) == 0 else f"{'−' if x < 0 else '+'}{text} %"
+
+
 def _range(lo: float, hi: float) -> str:
     """Two shares in per cent, ``"10 to 21"``, or one (``"13"``) when both read the same."""
     return span(lo, hi, _pct)
@@ -197,6 +219,37 @@ def _range(lo: float, hi: float) -> str:
 def _levels_text(levels) -> str:
     """Torque limits for prose, largest first: ``"50, 5 and 1 N m"``, ``"500 N m"``."""
     return listing(f"{u:g}" for u in sorted(levels, reverse=True)) + " N m"
+
+
+def rule_labels(runs: pd.DataFrame, objective: str, alpha: float = 0.05) -> pd.DataFrame:
+    """Per torque limit, the verdict of each rule of :data:`RULES` as a reader's label: ``best cells`` ("MPC",
+    "CTC", "no significant difference") and ``per optimizer``, which names the optimizers behind a verdict
+    ("MPC with both optimizers", "CTC with CMA-ES only", "MPC with TSO, CTC with CMA-ES", "no significant
+    difference"), so that the two rules cannot be read as contradicting each other."""
+    from .names import OPTIMIZER_NAMES
+
+    v = verdict(runs, objective)
+    cells = best_cells(runs, objective).set_index("u_max")
+    rows = []
+    for u, g in v.groupby("u_max", sort=True):
+        sig = g[g["p_holm"] <= alpha]
+        side = {"MPC": [o for o, a in zip(sig["optimizer"], sig["a12_mpc_beats_ctc"]) if a > 0.5],
+                "CTC": [o for o, a in zip(sig["optimizer"], sig["a12_mpc_beats_ctc"]) if a < 0.5]}
+        n = g["optimizer"].nunique()
+        parts = []
+        for fam, os_ in side.items():
+            if not os_:
+                continue
+            names = listing(OPTIMIZER_NAMES.get(o, o) for o in os_)
+            parts.append(f"{fam} with " + ("both optimizers" if len(os_) == n == 2 else
+                                           f"all {n} optimizers" if len(os_) == n else
+                                           names + (" only" if not side["MPC" if fam == "CTC" else "CTC"] else "")))
+        b = cells.loc[u]
+        best = ("no significant difference" if b["p_holm"] > alpha else
+                "MPC" if b["a12_mpc_beats_ctc"] > 0.5 else "CTC")
+        rows.append({"u_max": float(u), "best cells": best, "best cells relative": relative(b["ratio_mpc_to_ctc"]),
+                     "per optimizer": ", ".join(parts) if parts else "no significant difference"})
+    return pd.DataFrame(rows)
 
 
 def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict:
@@ -212,9 +265,9 @@ def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict
     f["best"] = {k: dict(controller_effect(at, k)[1]) for k in OBJECTIVES}
     f["plain"] = {k: dict(controller_effect(at, k, variants={"ctc": "clip"})[1]) for k in OBJECTIVES}
     table = controller_effect(at, "itae")[0].set_index("optimizer")
-    margin = table["median_ctc"] / table["median_mpc"] - 1.0
+    margin = table["median_mpc"] / table["median_ctc"] - 1.0          # the one measure of a margin: MPC relative to CTC
     f["itae_margin"] = (float(margin.min()), float(margin.max()))
-    f["itae_margin_optimizer"] = str(margin.idxmin())
+    f["itae_margin_optimizer"] = (str(margin.idxmin()), str(margin.idxmax()))
     f["itae_best_cells"] = {"ctc": float(table["median_ctc"].min()), "mpc": float(table["median_mpc"].min()),
                             "ctc_optimizer": str(table["median_ctc"].idxmin()),
                             "ctc_variant": str(table.loc[table["median_ctc"].idxmin(), "variant_ctc"])}
@@ -226,7 +279,8 @@ def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict
     for k in OBJECTIVES:
         lv = level_verdicts(sweep, k)
         f["levels"][k] = {float(r.u_max): {"answer": r.answer, "ratio": (r.ratio_min, r.ratio_max),
-                                           "difference": (r.difference_min, r.difference_max)}
+                                           "difference": (r.difference_min, r.difference_max),
+                                           "significant": r.mpc_significant + r.ctc_significant}
                           for r in lv.itertuples(index=False)}
         f["best_levels"][k] = {float(r.u_max): {"answer": r.best_answer, "ratio": r.best_ratio,
                                                 "difference": r.best_difference, "mpc": r.best_mpc, "ctc": r.best_ctc}
@@ -243,12 +297,14 @@ def answer_facts(every: pd.DataFrame, front: pd.DataFrame | None = None) -> dict
 
 
 def level_sentence(f: dict, objective: str) -> str:
-    """Where each family wins under ``objective``, by how much, and where it is a tie, from :func:`answer_facts`."""
+    """The per-optimizer rule's verdict under ``objective``: where each family wins (both optimizers favour it
+    significantly), by how much (the ITAE: the MPC's median relative to each optimizer's best CTC variant's), and
+    where one optimizer or neither finds a significant difference, from :func:`answer_facts`."""
     levels = f["levels"][objective]
     parts = []
     for answer, say in (("MPC", "the MPC wins"), ("CTC", "the CTC wins"),
                         ("tie", "neither optimizer finds a significant difference"),
-                        ("mixed", "only one of the two optimizers finds a significant difference")):
+                        ("mixed", "the two optimizers disagree")):
         us = [u for u, v in levels.items() if v["answer"] == answer]
         if not us:
             continue
@@ -256,15 +312,20 @@ def level_sentence(f: dict, objective: str) -> str:
         if answer in ("MPC", "CTC") and objective == "itae":
             lo = min(levels[u]["ratio"][0] for u in us)
             hi = max(levels[u]["ratio"][1] for u in us)
-            gap = (f" (its median ITAE {_range(1 - hi, 1 - lo)} % below the best CTC's)" if answer == "MPC"
-                   else f" (the MPC's median ITAE {_range(lo - 1, hi - 1)} % above the best CTC's)")
+            gap = (f" (the MPC's median ITAE {_range(1 - hi, 1 - lo)} % below the optimizer's best CTC's)"
+                   if answer == "MPC" else
+                   f" (the MPC's median ITAE {_range(lo - 1, hi - 1)} % above the optimizer's best CTC's)")
+        if answer == "mixed":
+            one = [u for u in us if levels[u].get("significant", 1) == 1]
+            say = ("only one of the two optimizers finds a significant difference" if one == us else say)
         parts.append(f"{say} at {_levels_text(us)}{gap}")
     return "; ".join(parts)
 
 
 def best_level_sentence(f: dict, objective: str) -> str:
-    """Where each family in its best tuned cell (optimizer and variant, :func:`best_cells`) wins under
-    ``objective``, by how much (the ITAE's median ratio, Eq 9's median difference), and where it is a tie."""
+    """The best-cell rule's verdict under ``objective``: where each family in its best tuned cell (optimizer and
+    variant, :func:`best_cells`) wins, by how much (the ITAE: the MPC's median relative to the CTC's; Eq 9: the
+    median difference), and where the difference is not significant."""
     levels = f["best_levels"][objective]
     parts = []
     for answer, say in (("MPC", "the MPC's"), ("CTC", "the CTC's"), ("tie", "no significant difference")):
@@ -275,46 +336,73 @@ def best_level_sentence(f: dict, objective: str) -> str:
             parts.append(f"{say} at {_levels_text(us)}")
             continue
         if objective == "itae":
-            gaps = [abs(1.0 - levels[u]["ratio"]) if answer == "MPC" else levels[u]["ratio"] - 1.0 for u in us]
-            gap = f"by {_range(min(gaps), max(gaps))} % of the median ITAE"
+            gaps = [abs(levels[u]["ratio"] - 1.0) for u in us]
+            gap = (f"the MPC's median ITAE {_range(min(gaps), max(gaps))} % "
+                   + ("below" if answer == "MPC" else "above") + " the CTC's")
         else:
             gaps = [abs(levels[u]["difference"]) for u in us]
-            gap = (f"by {min(gaps):.3f} to {max(gaps):.3f} in the median FoD" if len(us) > 1 else
-                   f"by {gaps[0]:.3f} in the median FoD")
+            gap = f"by {span(min(gaps), max(gaps), lambda x: f'{x:.3f}')} in the median FoD"
         parts.append(f"{say} at {_levels_text(us)} ({gap})")
     return "; ".join(parts)
 
 
+def _best_cells_itae(f: dict) -> str:
+    """The best-cell rule under the ITAE in one clause: the MPC's median relative to the CTC's at the largest limit,
+    then at every lower one, with where it is significant (the clause the front page quotes)."""
+    levels = f["best_levels"]["itae"]
+    top = max(levels)
+    r = levels[top]["ratio"]
+    sig = {"MPC": "significant", "CTC": "significant", "tie": "not significant"}[levels[top]["answer"]]
+    out = (f"the MPC's median ITAE is {_pct(r - 1.0)} % " + ("below" if r < 1 else "above")
+           + f" the CTC's at {top:g} N m ({sig}), where the fastest step takes {f['samples'][top]:.0f} samples")
+    below = sorted((u for u in levels if u < top), reverse=True)
+    if not below:
+        return out
+    higher = [u for u in below if levels[u]["ratio"] > 1.0]
+    lower = [u for u in below if levels[u]["ratio"] <= 1.0]
+    bits = []
+    for us, word in ((higher, "above"), (lower, "below")):
+        if not us:
+            continue
+        gaps = [abs(levels[u]["ratio"] - 1.0) for u in us]
+        where = "at every lower limit" if us == below else f"at {_levels_text(us)}"
+        bits.append(f"{_range(min(gaps), max(gaps))} % {word} it {where}")
+    significant = [u for u in below if levels[u]["answer"] != "tie"]
+    tail = (f"significantly at {_levels_text(significant)}" if significant else "at none significantly")
+    return f"{out}, and {listing(bits)} ({tail})"
+
+
 def answer_sentence(f: dict) -> str:
-    """The book's answer in a few sentences with their conditions (the fair chapter's and the front page's)."""
+    """The book's answer in a few sentences with their conditions (the fair chapter's), each verdict labelled
+    with its rule (:data:`RULES`)."""
     few = f["few_sample"]
-    cells = f["itae_best_cells"]
     from .names import OPTIMIZER_NAMES
 
-    best = f["best_levels"]["itae"]
-    below = sorted((u for u in best if u < 500.0), reverse=True)
-    lower = [u for u in below if best[u]["ratio"] > 1.0]
-    side = ""
-    if below and lower == below:
-        gaps = [best[u]["ratio"] - 1.0 for u in below]
-        side = (f" (below 500 N m the best CTC cell's median ITAE is the lower at every limit, significant or "
-                f"not, by {_range(min(gaps), max(gaps))} %)")
-    out = (f"At the same actuator the answer depends on the actuator's authority and on the tuner. With each family "
-           f"in its best tuned form (the optimizer and variant of lowest median), the ITAE's verdict is "
-           f"{best_level_sentence(f, 'itae')}{side}; per optimizer, against its best CTC variant, "
-           f"{level_sentence(f, 'itae')}. At 500 N m, where the fastest step takes {f['samples'][500.0]:.0f} samples "
-           f"(the few-sample regime, with {_levels_text([u for u in few if u != 500.0])}), the MPC is significantly "
-           f"better with {of_total(f['best']['itae']['mpc_better'], f['best']['itae']['n'], 'optimizer')} under the "
-           f"ITAE (against the plain CTC with "
-           f"{of_total(f['plain']['itae']['mpc_better'], f['plain']['itae']['n'], 'optimizer')}), but the best MPC "
-           f"cell's median ITAE is only {100 * abs(1.0 - cells['mpc'] / cells['ctc']):.1f} % "
-           + ("below" if cells["mpc"] < cells["ctc"] else "above") + " the best CTC cell's ("
-           f"{OPTIMIZER_NAMES.get(cells['ctc_optimizer'], cells['ctc_optimizer'])}, "
-           f"{SHORT_NAMES[cells['ctc_variant']]} CTC), and the MPC spends "
-           f"{f['energy_vs_scale']['itae']:.2f} times the energy of the CTC that scales its torque to the limit "
-           f"({f['energy_vs_clip']['itae']:.1f} times that of the CTC that clips each joint, whose clipping makes it "
-           f"gentle). Under Eq 9, which counts whole samples, the best tuned forms' "
-           f"verdict is {best_level_sentence(f, 'fod')}.")
+    cells = f["itae_best_cells"]
+    per = f["levels"]["itae"]
+    wins = {a: [u for u, v in per.items() if v["answer"] == a] for a in ("MPC", "CTC")}
+    named = [f"at {_levels_text(us)} (the {a})" for a, us in wins.items() if us]
+    per_text = (f"names a winner only {listing(named)}" if named else "names a winner at no limit")
+    lo, hi = f["itae_margin"]
+    o_lo, o_hi = (OPTIMIZER_NAMES.get(o, o) for o in f["itae_margin_optimizer"])
+    few_others = [u for u in few if u != 500.0]
+    out = (f"At the same actuator the answer depends on the actuator's authority. By the best-cell rule (each "
+           f"family in its best-tuned cell, the optimizer and variant of lowest median; the rule the front page "
+           f"quotes), {_best_cells_itae(f)}. By the per-optimizer rule (a family wins a limit only when TSO and "
+           f"CMA-ES, each against its own best CTC variant, both favour it significantly) the ITAE {per_text}; "
+           f"elsewhere one optimizer or neither finds a significant difference (the table above). At 500 N m, "
+           f"the few-sample regime" + (f" (with {_levels_text(few_others)})" if few_others else "")
+           + f", the MPC is significantly better with {of_total(f['best']['itae']['mpc_better'], f['best']['itae']['n'], 'optimizer')} "
+           f"under the ITAE, each against its own best CTC variant, by a margin that depends on how well the optimizer "
+           f"tunes the CTC: the MPC's median ITAE is "
+           + (f"{_range(abs(hi), abs(lo))} % below the CTC's ({o_hi} to {o_lo})" if hi < 0 else
+              f"{relative(1 + lo)} ({o_lo}) to {relative(1 + hi)} ({o_hi}) relative to the CTC's")
+           + f". There the MPC spends {f['energy_vs_scale']['itae']:.2f} times "
+           f"the energy of the CTC that scales its torque to the limit when both are tuned for the ITAE, "
+           f"{f['energy_vs_scale']['fod']:.2f} times when both are tuned for Eq 9 ({f['energy_vs_clip']['itae']:.1f} "
+           f"and {f['energy_vs_clip']['fod']:.1f} times that of the CTC that clips each joint, whose clipping makes "
+           f"it gentle). Under Eq 9, which counts whole samples and rewards the artefact of negative FoDs, the best "
+           f"cells' verdict is {best_level_sentence(f, 'fod')}.")
     if "fronts" in f:
         bits = []
         for u, v in f["fronts"].items():
@@ -331,15 +419,7 @@ def answer_sentence(f: dict) -> str:
 
 
 def short_answer(f: dict) -> str:
-    """The answer in one clause for the front page's abstract: which family, each in its best tuned cell, the
-    ITAE favours at which torque limits, and how many samples the fastest step takes at 500 N m, from
-    :func:`answer_facts`."""
-    levels = f["best_levels"]["itae"]
-    bits = []
-    for answer, say in (("MPC", "the MPC"), ("CTC", "the CTC"), ("tie", "neither significantly")):
-        us = [u for u, v in levels.items() if v["answer"] == answer]
-        if us:
-            bits.append(f"{say} at {_levels_text(us)}")
-    text = listing(bits) if bits else "no torque limit (none was compared)"
-    return (f"the best-tuned forms' time-weighted absolute error favours {text} (the fastest step: "
-            f"{f['samples'][500.0]:.0f} samples at 500 N m)")
+    """The answer in one clause for the front page's abstract, by the best-cell rule under the ITAE (the
+    time-weighted absolute error): the MPC's median relative to the CTC's at 500 N m and at every lower limit,
+    with where it is significant, from :func:`answer_facts`."""
+    return "in each family's best-tuned cell " + _best_cells_itae(f)

@@ -32,10 +32,10 @@ import numpy as np
 import pandas as pd
 
 from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
-from .prose import listing, number, of_total, span, sci  # noqa: F401  (sci: the prose format the chapters import from here)
+from .prose import bound, fod, listing, number, of_total, span, sci  # noqa: F401  (sci: the prose format the chapters import from here)
 from .readings import OS_TOLERANCE, READING_NAMES
 
-__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "GRADING_RULE", "Evidence", "grade",
+__all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "GRADING_RULE", "Evidence", "grade", "criteria",
            "euler_error_law_overshoot", "facts", "small_r", "sci", "claims_table", "beyond"]
 
 #: The stored results the verdict is computed from.
@@ -45,9 +45,12 @@ VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "contradicted",
 CONFIDENCES = ("strong", "moderate", "weak")
 #: The grading rule, in words (the front page quotes it; :func:`grade` applies it).
 GRADING_RULE = ("weak: a reading of the paper was chosen to fit the same numbers it is scored on, or fewer than "
-                "three numbers are compared (the paper's, or ours where the paper shows only a figure); strong: otherwise, when two or more independent lines of evidence "
-                "agree and no open reading or convention of the paper could turn the verdict; moderate: "
-                "otherwise. A claim the book cannot test as printed gets no grade.")
+                "three numbers are compared (a number is one of the paper's or, where the paper shows only a "
+                "figure, one of ours that the verdict rests on: a joint's error, a run); strong: otherwise, when "
+                "two or more independent lines of evidence (a closed form, the paper's simulator, the accurate "
+                "plant) agree and no open reading or convention of the paper could turn the verdict; moderate: "
+                "otherwise, that is with one line of evidence, or with an open reading or convention that could "
+                "turn the verdict. A claim the book cannot test as printed gets no grade.")
 
 
 class Evidence(NamedTuple):
@@ -60,6 +63,28 @@ class Evidence(NamedTuple):
     selection: bool
     sensitive: bool
     reason: str
+
+
+def criteria(evidence: Evidence, verdict: str) -> str:
+    """Why :func:`grade` gives its grade, in the words of :data:`GRADING_RULE`: the criterion that decides it
+    (a reading chosen on the numbers; how many numbers are compared; how many lines of evidence; an open
+    reading that could turn the verdict), for the claims table's reason."""
+    e = evidence
+    if verdict == "not testable as printed":
+        return "not graded"
+    if e.selection:
+        return "a reading chosen on these numbers"
+    if e.values < 3:
+        return f"only {e.values} numbers compared"
+    lines = "one line of evidence" if e.lines < 2 else f"{e.lines} lines of evidence agree"
+    if e.lines >= 2 and not e.sensitive:
+        return f"{e.values} numbers, {lines}, no open reading turns it"
+    return f"{e.values} numbers, {lines}" + (", but an open convention could turn it" if e.lines >= 2 else "")
+
+
+def _minus(text: str) -> str:
+    """A number's leading hyphen as the minus sign the book prints (−0.0077)."""
+    return "−" + text[1:] if text.startswith("-") else text
 
 
 def grade(evidence: Evidence, verdict: str) -> str:
@@ -210,6 +235,10 @@ def _facts(data: str) -> dict:
     return f
 
 
+#: The CTC variants of the robot study, for prose.
+VARIANT_WORDS = {"clip": "plain CTC", "scale": "scaled CTC"}
+
+
 def robots_sentence(rob: dict) -> str:
     """The robot chapter's answer in one sentence, from :func:`tsompc.robots.study.verdict_facts`.
 
@@ -223,28 +252,42 @@ def robots_sentence(rob: dict) -> str:
     names = {"tso": "TSO", "cmaes": "CMA-ES", "random": "random search"}
     clauses = []
     if two:
-        arm = "; ".join(f"{of_total(rob[r]['counts']['mpc_better'], rob[r]['counts']['n'], 'optimizer')} {plane[r]} "
-                        + ("(against each optimizer's better CTC, clipped or with its feedback scaled)"
-                           if "scale" in rob[r].get("ctc_variants", ()) else "(against the plain CTC)") for r in two)
-        clauses.append(f"on the paper's arm the MPC tunes better with {arm}")
+        bits = []
+        for r in two:
+            bit = (f"with {of_total(rob[r]['counts']['mpc_better'], rob[r]['counts']['n'], 'optimizer')} {plane[r]} "
+                   + ("(against each optimizer's better CTC, clipped or with its feedback scaled)"
+                      if "scale" in rob[r].get("ctc_variants", ()) else "(against the plain CTC)"))
+            c = rob[r]["ctc"]
+            if c["median_fod"] < 0:
+                bit += (f", where the best CTC cell's median FoD, {_minus(_g3(c['median_fod']))} "
+                        f"({names.get(c['optimizer'], c['optimizer'])}-tuned "
+                        f"{VARIANT_WORDS.get(c.get('variant'), 'CTC')}), is negative, an artefact of Eq 9 "
+                        "({ref}`fair-negative-fod`)")
+            bits.append(bit)
+        clauses.append(f"on the paper's arm the MPC tunes better {'; '.join(bits)}")
     if ur5:
         always = sorted(set.intersection(*(set(rob[r]["ctc_always_feasible"]) for r in ur5)))
-        pairs = "; ".join(f"{r.upper()}: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
+        pairs = "; ".join(f"{r.split('-')[1]} joints: {_g3(rob[r]['ctc']['median_fod'])} ({names.get(rob[r]['ctc']['optimizer'])}-CTC) "
                           f"against {_g3(rob[r]['mpc']['median_fod'])} ({names.get(rob[r]['mpc']['optimizer'])}-MPC)"
                           for r in ur5)
         wins = [rob[r]["ctc"]["median_fod"] < rob[r]["mpc"]["median_fod"] for r in ur5]
         verdict = ("the best-tuned CTC beats the best-tuned MPC" if all(wins) else
                    "the best-tuned MPC beats the best-tuned CTC" if not any(wins) else "the verdict is mixed")
         joints = listing(r.split("-")[1] for r in ur5)
-        text = (f"on the UR5 ({joints} joints), whose velocity limits bind and Eq 6 does not know, {verdict} "
-                f"(median FoD {pairs})"
-                + (f", though only {listing(names.get(o, o) for o in always)} tunes that CTC to a feasible design "
-                   f"in every run" if always else ", though no optimizer tunes that CTC to a feasible design in every run"))
+        text = (f"on the UR5, a six-joint industrial arm (its wrist locked: 3 joints; whole: 6), whose velocity limits "
+                f"bind and Eq 6 does not know, {verdict} (median FoD, {pairs})"
+                if joints == "3 and 6" else
+                f"on the UR5, a six-joint industrial arm ({joints} joints), whose velocity limits bind and Eq 6 does "
+                f"not know, {verdict} (median FoD {pairs})")
+        text += (f", though only {listing(names.get(o, o) for o in always)} tunes that CTC to a feasible design "
+                 f"in every run" if always else ", though no optimizer tunes that CTC to a feasible design in every run")
         swept = [r for r in ur5 if "rate_best" in rob[r]]
         if swept:
-            rate = "; ".join(f"{_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}" for r in swept)
+            rate = "; ".join(f"{r.split('-')[1]} joints: {_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}"
+                            for r in swept)
             energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in swept]
-            text += ("; with the velocity limits in its QP, a 15-point sweep of the MPC "
+            text += ("; with the velocity limits in its QP and its one rate weight swept over 15 values (not tuned), "
+                     "the MPC "
                      + ("beats every tuned CTC run" if all(rob[r]["rate_best"] < rob[r]["ctc_best_run"] for r in swept)
                         else "does not beat every tuned CTC run")
                      + f" (best FoD {rate}), at {span(min(energy), max(energy), lambda e: f'{e:.1f}')} times the best "
@@ -316,34 +359,36 @@ def claims_table(data=DATA) -> pd.DataFrame:
     minus = ("contradicted" if f["minus_settle"] == 0 else "partly reproduced")
     n_designs = len(PAPER_TABLE1)
     E = Evidence
+    steps_r = (f["fod_R0"] - f["fod_R_best"]) / f["fod_step"]
     rows = [
         ("§4.1, Table 1: the CTC overshoots of the printed gains",
-         f"{min(os_paper):.2f}-{max(os_paper):.2f} %",
-         f"all ten within {sci(f['os_dev_error_law'], 0)} points, from the Euler error law alone",
-         "reproduced", E(2, len(os_paper), True, True, "Euler plant chosen on Table 1; all ten to 10⁻⁴"),
+         f"{min(os_paper):.2f} to {max(os_paper):.2f} %",
+         f"all ten within {sci(f['os_dev_error_law'], 0)} percentage points, from the Euler error law alone",
+         "reproduced", E(2, len(os_paper), True, True, "the Euler plant"),
          "measures"),
         ("§4.1, Table 1 as a whole",
          f"{f['n_numbers']} numbers",
-         f"{f['n_match']} of {f['n_numbers']} on the paper's simulator, {f['n_match_accurate']} on the accurate plant",
-         "reproduced", E(1, f["n_numbers"], True, True, f"the best of {f['n_readings']} readings, scored on these numbers"),
+         f"{f['n_match']} of {f['n_numbers']} on the paper's simulator; only {f['n_match_accurate']} of "
+         f"{f['n_numbers']} on the accurate plant",
+         "reproduced", E(1, f["n_numbers"], True, True, f"the best of {f['n_readings']}"),
          "tuning-readings"),
         ("§4.1: TSO's optimum beats the trial-and-error weights",
          f"FoD {PAPER_TABLE1['TSO-MPC']['fod']} against {PAPER_TRIAL_AND_ERROR['fod']}",
-         f"both {f['fod_optimum']:.4f} with sampled times: one plateau",
+         f"both {fod(f['fod_optimum'])} (the paper's weights, its simulator): the FoD does not tell them apart",
          "not testable as printed", E(1, 2, False, True, "the paper's times are interpolated, ours sampled"),
          "errata-sampled-optimum"),
         ("§4.1, Table 1 re-tuned: TSO-MPC has the lowest FoD",
-         f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f}-{f['paper_ctc_fod'][1]:.3f}",
-         f"best {f['mpc_fod_best']:.3f} against {f['ctc_fod_best_min']:.3f}, but "
+         f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f} to {f['paper_ctc_fod'][1]:.3f}",
+         f"best {fod(f['mpc_fod_best'])} against {fod(f['ctc_fod_best_min'])} (our tuning); "
          f"{f['mpc_failed']} of {f['mpc_trials']} TSO-MPC trials never settles",
-         "partly reproduced", E(1, f["mpc_trials"], True, True, "re-tuned on the reading chosen on Table 1"), "tuning-table1"),
+         "partly reproduced", E(1, f["mpc_trials"], True, True, "re-tuned under the reading chosen on Table 1"), "tuning-table1"),
         ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
-         f"{ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.0f} % against ≥ "
+         f"worst link: {ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.1f} % against ≥ "
          f"{min(ts_paper[c] for c in _CTCS):.2f} s, ≥ {min(os_worst[c] for c in _CTCS):.1f} %",
          f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
-         f"≥ {f['ctc_os_min']:.1f} %", "reproduced",
+         f"≥ {f['ctc_os_min']:.1f} % (our tuning)", "reproduced",
          E(2, 2 * n_designs, False, f["ordering_readings"]["holds"] < f["ordering_readings"]["settles"],
-           f"both simulators, {f['ordering_readings']['holds']} of {f['ordering_readings']['settles']} readings "
+           f"holds in {f['ordering_readings']['holds']} of {f['ordering_readings']['settles']} readings "
            "where the MPC settles"),
          "conclusions-settling"),
         ("§4.2, Table 2: TSO-MPC has the lowest IAE, ITAE, ISE, ITSE",
@@ -352,29 +397,30 @@ def claims_table(data=DATA) -> pd.DataFrame:
          + f", within {100 * max(abs(v) for v in f['t2_mpc_rel'].values()):.1f} % of the paper",
          "reproduced" if f["t2_mpc_lowest"] else "not reproduced",
          E(1, len(_INDICES) * len(PAPER_TABLE2), not f["t2_itse_lowest_both"], not f["t2_itse_lowest_both"],
-           "lowest under both ITSE readings; the paper's simulator only" if f["t2_itse_lowest_both"] else
-           "the ITSE read as the integral of (t e)², the reading chosen on these numbers"), "setpoint-table2"),
+           "the paper's simulator; lowest under both ITSE readings" if f["t2_itse_lowest_both"] else
+           "the ITSE read as the integral of (t e)²"), "setpoint-table2"),
         ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
-         f"largest error {sci(f['tracking_max'])} rad", "reproduced",
-         E(1, f["tracking_n"], False, False, "figures only; the TSO-MPC's error on each joint"), "trajectory-figure5"),
+         f"within {bound(f['tracking_max'])} rad after 2 s (our tuned TSO-MPC, the paper's simulator)", "reproduced",
+         E(1, f["tracking_n"], False, False, "figures only; ours: each joint's error"), "trajectory-figure5"),
         ("§4.4: +50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
           f"largest steady-state error {sci(f['plus_ess'])} rad" if f["plus_settle"] else "not all settle"),
          "reproduced" if f["plus_settle"] else "not reproduced",
-         E(1, 4, False, True, "figures only; +50 % length in the model diverges"), "robustness-verdict"),
+         E(1, 4, False, True, "figures only; ours: 4 runs"), "robustness-verdict"),
         ("§4.4: −50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'}; "
          f"trajectory errors up to {f['minus_fourier_max']:.1f} rad", minus,
-         E(1, 4, False, True, "figures only; −50 % in the model instead settles"), "robustness-verdict"),
+         E(1, 4, False, True, "figures only; ours: 4 runs"), "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
-         f"R = {f['R_best']:.2g} gives FoD {f['fod_R_best']:.4f} against {f['fod_R0']:.4f} at R = 0",
-         "contradicted", E(2, 5, False, True, "both simulators, but by ~2 samples' FoD with sampled times"),
+         f"R = {f['R_best']:.2g} gives FoD {fod(f['fod_R_best'])} against {fod(f['fod_R0'])} at R = 0 (Table 1's Q)",
+         "contradicted", E(2, 5, False, True, f"sampled times; a gap of {steps_r:.0f} FoD steps"),
          "conclusions-small-r"),
         ("§5: every algorithm reaches a small steady-state error", "stated",
          f"at most {sci(f['ess_max'])} rad", "reproduced",
          E(2, 2 * n_designs, False, False, "every printed design, both simulators"), "conclusions-ess"),
     ]
-    rows = [(claim, paper, ours, v, f"{grade(e, v)}: {e.reason}", where) for claim, paper, ours, v, e, where in rows]
+    rows = [(claim, paper, ours, v, f"{grade(e, v)}: {criteria(e, v)} ({e.reason})", where)
+            for claim, paper, ours, v, e, where in rows]
     table = pd.DataFrame(rows, columns=["claim", "paper", "ours", "verdict", "confidence", "chapter"])
     assert table["verdict"].isin(VERDICTS).all()
     assert table["confidence"].str.split(":").str[0].isin((*CONFIDENCES, "none")).all()
@@ -384,11 +430,15 @@ def claims_table(data=DATA) -> pd.DataFrame:
 def fair_summary(fair: dict) -> str:
     """The fair chapter's answer in two clauses for the front page, from :func:`tsompc.authority.answer_facts`
     (the chapter itself states it in full, :func:`tsompc.authority.answer_sentence`)."""
-    from .authority import short_answer
+    from .authority import _best_cells_itae as best_cells_itae
 
-    text = (f"It depends on the actuator's authority: {short_answer(fair)}; at 500 N m, the few-sample regime, "
-            f"the MPC spends {fair['energy_vs_scale']['itae']:.2f} times the energy of the CTC that scales its "
-            "torque to the limit")
+    text = (f"It depends on the actuator's authority. By the fair comparison's best-cell rule (each family in its "
+            f"best-tuned cell: the optimizer and variant of lowest median time-weighted absolute error, ITAE), "
+            f"{best_cells_itae(fair)}; at 500 N m, the "
+            f"few-sample regime, the MPC spends {fair['energy_vs_scale']['itae']:.2f} times the energy of the CTC that "
+            f"scales its torque to the limit when both are tuned for the ITAE"
+            + (f", {fair['energy_vs_scale']['fod']:.2f} times when both are tuned for Eq 9"
+               if "fod" in fair["energy_vs_scale"] else ""))
     if "fronts" in fair:
         say = {"MPC": "is the MPC's", "CTC": "is the CTC's", "tie": "is a tie",
                "depends on the reference": "changes with the reference point"}
