@@ -346,15 +346,17 @@ def best_level_sentence(f: dict, objective: str) -> str:
     return "; ".join(parts)
 
 
-def _best_cells_itae(f: dict) -> str:
+def _best_cells_itae(f: dict, brief: bool = False) -> str:
     """The best-cell rule under the ITAE in one clause: the MPC's median relative to the CTC's at the largest limit,
-    then at every lower one, with where it is significant (the clause the front page quotes)."""
+    then at every lower one, with where it is significant (the clause the front page quotes; ``brief``: the
+    abstract's shorter form, without the largest limit's significance)."""
     levels = f["best_levels"]["itae"]
     top = max(levels)
     r = levels[top]["ratio"]
     sig = {"MPC": "significant", "CTC": "significant", "tie": "not significant"}[levels[top]["answer"]]
     out = (f"the MPC's median ITAE is {_pct(r - 1.0)} % " + ("below" if r < 1 else "above")
-           + f" the CTC's at {top:g} N m ({sig}), where the fastest step takes {f['samples'][top]:.0f} samples")
+           + (f" the CTC's at {top:g} N m (a {f['samples'][top]:.0f}-sample step)" if brief else
+              f" the CTC's at {top:g} N m ({sig}), where the fastest step takes {f['samples'][top]:.0f} samples"))
     below = sorted((u for u in levels if u < top), reverse=True)
     if not below:
         return out
@@ -369,7 +371,7 @@ def _best_cells_itae(f: dict) -> str:
         bits.append(f"{_range(min(gaps), max(gaps))} % {word} it {where}")
     significant = [u for u in below if levels[u]["answer"] != "tie"]
     tail = (f"significantly at {_levels_text(significant)}" if significant else "at none significantly")
-    return f"{out}, and {listing(bits)} ({tail})"
+    return f"{out}{'' if brief else ','} and {listing(bits)} ({tail})"
 
 
 def answer_sentence(f: dict) -> str:
@@ -418,8 +420,8 @@ def answer_sentence(f: dict) -> str:
     return out
 
 
-def short_answer(f: dict) -> str:
+def short_answer(f: dict, brief: bool = False) -> str:
     """The answer in one clause for the front page's abstract, by the best-cell rule under the ITAE (the
     time-weighted absolute error): the MPC's median relative to the CTC's at 500 N m and at every lower limit,
-    with where it is significant, from :func:`answer_facts`."""
-    return "in each family's best-tuned cell " + _best_cells_itae(f)
+    with where it is significant, from :func:`answer_facts` (``brief``: the abstract's form)."""
+    return "in each family's best-tuned cell " + _best_cells_itae(f, brief)

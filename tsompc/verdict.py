@@ -430,12 +430,12 @@ def claims_table(data=DATA) -> pd.DataFrame:
 def fair_summary(fair: dict) -> str:
     """The fair chapter's answer in two clauses for the front page, from :func:`tsompc.authority.answer_facts`
     (the chapter itself states it in full, :func:`tsompc.authority.answer_sentence`)."""
-    from .authority import _best_cells_itae as best_cells_itae
+    from .authority import FEW_SAMPLES, _best_cells_itae as best_cells_itae
 
     text = (f"It depends on the actuator's authority. By the fair comparison's best-cell rule (each family in its "
             f"best-tuned cell: the optimizer and variant of lowest median time-weighted absolute error, ITAE), "
             f"{best_cells_itae(fair)}; at 500 N m, the "
-            f"few-sample regime, the MPC spends {fair['energy_vs_scale']['itae']:.2f} times the energy of the CTC that "
+            f"few-sample regime (a step of fewer than {FEW_SAMPLES} samples), the MPC spends {fair['energy_vs_scale']['itae']:.2f} times the energy of the CTC that "
             f"scales its torque to the limit when both are tuned for the ITAE"
             + (f", {fair['energy_vs_scale']['fod']:.2f} times when both are tuned for Eq 9"
                if "fod" in fair["energy_vs_scale"] else ""))
