@@ -102,7 +102,7 @@ def test_every_grade_follows_the_rule():
     words = {"weak": ("a reading chosen on these numbers", "only "), "strong": ("lines of evidence agree, no open reading",),
              "moderate": ("one line of evidence", "but an open convention could turn it"), "none": ("not graded",)}
     for grade_, reason in zip(grades, table["confidence"].str.split(": ", n=1).str[1]):
-        assert any(w in reason.split(" (")[0] for w in words[grade_]), (grade_, reason)
+        assert any(w in reason.split("; ")[0] for w in words[grade_]), (grade_, reason)
     for w in ("fewer than three numbers", "one line of evidence", "a figure", "a run", "lines of evidence"):
         assert w in verdict.GRADING_RULE, w
     for e, v in ((E(1, 2, False, False, ""), "weak"), (E(1, 4, False, True, ""), "moderate"),

@@ -419,7 +419,7 @@ def claims_table(data=DATA) -> pd.DataFrame:
          f"at most {sci(f['ess_max'])} rad", "reproduced",
          E(2, 2 * n_designs, False, False, "every printed design, both simulators"), "conclusions-ess"),
     ]
-    rows = [(claim, paper, ours, v, f"{grade(e, v)}: {criteria(e, v)} ({e.reason})", where)
+    rows = [(claim, paper, ours, v, f"{grade(e, v)}: {criteria(e, v)}; {e.reason}", where)
             for claim, paper, ours, v, e, where in rows]
     table = pd.DataFrame(rows, columns=["claim", "paper", "ours", "verdict", "confidence", "chapter"])
     assert table["verdict"].isin(VERDICTS).all()
