@@ -106,3 +106,22 @@ def test_vouch_adds_the_vouches_of_older_records_and_refuses_damage(tmp_path):
     path.write_text(path.read_text() + path.read_text().splitlines(keepends=True)[-1])
     with pytest.raises(ValueError, match="repeats the key"):
         tables.vouch(tmp_path)
+
+
+def test_chapters_and_modules_read_stored_results_only_through_the_checked_readers():
+    """No chapter reads a table with a bare pandas.read_csv or a provenance with json.loads, and no module
+    but the reader itself (tsompc.runner) and the registry (tsompc.tables) calls pandas.read_csv."""
+    import json as _json
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    bare = re.compile(r"pd\.read_csv\(|json\.loads?\(.*read_text\(|read_text\(\).*json")
+    found = []
+    for nb in sorted((root / "book").glob("*.ipynb")):
+        for i, cell in enumerate(_json.loads(nb.read_text())["cells"]):
+            if cell["cell_type"] == "code" and bare.search("".join(cell["source"])):
+                found.append(f"{nb.name} cell {i}")
+    for module in sorted((root / "tsompc").rglob("*.py")):
+        if module.name not in ("runner.py", "tables.py") and "pd.read_csv(" in module.read_text():
+            found.append(str(module.relative_to(root)))
+    assert not found, f"bare readers of stored results: {found}"

@@ -120,7 +120,9 @@ def euler_error_law_overshoot(kp: float, kd: float, Ts: float = 0.01, duration: 
 
 
 def _read(data: Path, name: str) -> pd.DataFrame:
-    return pd.read_csv(Path(data) / name)
+    from . import tables
+
+    return tables.load(Path(data) / name)
 
 
 @lru_cache(maxsize=4)
@@ -365,7 +367,7 @@ def claims_table(data=DATA) -> pd.DataFrame:
          f"{min(os_paper):.2f} to {max(os_paper):.2f} %",
          f"all ten within {sci(f['os_dev_error_law'], 0)} percentage points, from the Euler error law alone",
          "reproduced", E(2, len(os_paper), True, True, "the Euler plant"),
-         "measures"),
+         "measures-overshoot-fod"),
         ("§4.1, Table 1 as a whole",
          f"{f['n_numbers']} numbers",
          f"{f['n_match']} of {f['n_numbers']} on the paper's simulator; only {f['n_match_accurate']} of "
