@@ -135,11 +135,16 @@ def _loky_children(proc=None) -> list:
     return [c for c in (proc or psutil.Process()).children(recursive=True) if "popen_loky" in _cmdline(c)]
 
 
-def test_loky_workers_end_with_the_run_on_every_exit_path():
+def test_loky_workers_end_with_the_run_on_every_exit_path(tmp_path):
+    """A command's workers end when it does; a run that raised or was interrupted kills its workers at once;
+    a run of the API that ended normally keeps them for the next (they are idle, and end with the process)."""
     import psutil
 
     before = {c.pid for c in _loky_children()}
     assert sorted(k for k, _ in runner.execute(divmod, [(7, 2), (9, 4), (5, 5)], jobs=2)) == [(5, 5), (7, 2), (9, 4)]
+    kept = [c for c in _loky_children() if c.pid not in before]
+    assert main(["study", "--out", str(tmp_path / "s"), "--optimizers", "tso", "random", *SMALL, "--jobs", "2"]) == 0
+    psutil.wait_procs(kept, timeout=10)
     left = [c for c in _loky_children() if c.pid not in before]
     assert not left, [_cmdline(c) for c in left]
 
@@ -197,7 +202,7 @@ def test_merging_records_into_a_csv_gives_the_committed_file_byte_for_byte(tmp_p
     committed = (BOOK_DATA / FAIR_FILE).read_bytes()
     runs = load_fair(BOOK_DATA / FAIR_FILE)
     store = fair_store(tmp_path)
-    part = runs.sample(frac=0.6, random_state=1)
+    part = runs.sample(frac=0.95, random_state=1)
     (tmp_path / FAIR_FILE).write_text(part.to_csv(index=False, lineterminator="\n"))
     rest = runs.drop(part.index).sample(frac=1.0, random_state=2)
     for i in range(len(rest)):

@@ -143,7 +143,7 @@ def test_robots_sentence_reads_in_its_degenerate_cases():
     assert "none of the 3 optimizers in the horizontal plane" in only_arm
     assert "UR5" not in only_arm and "()" not in only_arm and " ;" not in only_arm and only_arm.endswith(").")
     every = verdict.robots_sentence({"two-link": _robot(3), "ur5-6": _robot(1, ctc=0.9, mpc=0.3)})
-    assert "with all 3 optimizers" in every and "on the UR5, a six-joint industrial arm (6 joints)" in every
+    assert "with all 3 optimizers" in every and "On the UR5, a six-joint industrial arm (6 joints)" in every
     assert "the best-tuned MPC beats the best-tuned CTC" in every and "sweep" not in every
     mixed = verdict.robots_sentence({"ur5-3": _robot(1, rate=0.05), "ur5-6": _robot(1, ctc=0.9, mpc=0.3, rate=0.05)})
     assert "the verdict is mixed" in mixed and "at 1.5 times" in mixed and "1.5 to 1.5" not in mixed

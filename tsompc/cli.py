@@ -361,6 +361,9 @@ def main(argv=None) -> int:
         out = getattr(args, "out", None)
         print(f"interrupted: every finished run is kept in {out}; the same command resumes", file=sys.stderr)
         return 130
+    finally:                                      # the command's loky workers end with it, on every way out
+        if "tsompc.runner" in sys.modules:
+            sys.modules["tsompc.runner"].shutdown_workers()
 
 
 def _reproduce(args, argv) -> int:

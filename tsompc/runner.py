@@ -62,7 +62,7 @@ from .names import BACKENDS
 
 __all__ = ["BACKENDS", "unit_seed", "resolve_jobs", "effective_jobs", "EngineError", "CONNECT_TIMEOUT", "check_engine",
            "engine", "execute", "Store", "run_units", "prepare_out", "atomic_write", "read_json", "read_csv",
-           "installed_distributions", "VOUCHES", "describe_file", "vouches", "unvouched", "write_tables", "guard_out",
+           "installed_distributions", "shutdown_workers", "VOUCHES", "describe_file", "vouches", "unvouched", "write_tables", "guard_out",
            "sweep_litter"]
 
 
@@ -160,6 +160,11 @@ def _probe(scheduler: str, timeout: float = CONNECT_TIMEOUT) -> None:
                                        "or give another address") from None
 
 
+def shutdown_workers() -> None:
+    """End this process's loky workers, if any (``python -m tsompc`` calls it on every way out)."""
+    _shutdown_loky()
+
+
 def _shutdown_loky(kill_workers: bool = False) -> None:
     """Shut joblib's reusable loky executor down (its workers end), if one exists; never make one."""
     try:
@@ -194,7 +199,9 @@ def engine(backend: str = "loky", jobs=1, scheduler: str | None = None):
     ``"dask"``: a ``distributed.Client`` of the scheduler at ``scheduler`` (which must answer within
     :data:`CONNECT_TIMEOUT` s, else :class:`EngineError`), or of a new ``LocalCluster`` of ``jobs``
     (all cores for -1) single-threaded worker processes, closed on exit.  ``"loky"``: joblib's reusable
-    executor is shut down on every way out (its workers end with the context).
+    executor, kept for the next run of this process when the context ends normally (starting workers costs
+    seconds), its workers killed when it ends by an exception or an interrupt; :func:`shutdown_workers`
+    ends them (the command line does on every way out), and each worker ends by itself when its parent dies.
     """
     from joblib import parallel_config
 
@@ -208,8 +215,8 @@ def engine(backend: str = "loky", jobs=1, scheduler: str | None = None):
             interrupted = True
             raise
         finally:
-            if backend == "loky":
-                _shutdown_loky(kill_workers=interrupted)
+            if backend == "loky" and interrupted:      # no worker goes on computing for a run that ended
+                _shutdown_loky(kill_workers=True)
         return
     cluster = None
     if scheduler is None:

@@ -288,16 +288,17 @@ def robots_sentence(rob: dict) -> str:
             rate = "; ".join(f"{r.split('-')[1]} joints: {_g3(rob[r]['rate_best'])} against {_g3(rob[r]['ctc_best_run'])}"
                             for r in swept)
             energy = [rob[r]["rate_best_u_l2"] / rob[r]["ctc"]["median_u_l2"] for r in swept]
-            text += ("; with the velocity limits in its QP and its one rate weight swept over 15 values (not tuned), "
-                     "the MPC "
+            clauses.append(text)
+            text = ("with the velocity limits in its QP and its one rate weight swept over 15 values (not tuned), "
+                    "the MPC "
                      + ("beats every tuned CTC run" if all(rob[r]["rate_best"] < rob[r]["ctc_best_run"] for r in swept)
                         else "does not beat every tuned CTC run")
                      + f" (best FoD {rate}), at {span(min(energy), max(energy), lambda e: f'{e:.1f}')} times the best "
                      "CTC cell's median energy, with a limit in its QP that the CTC has no counterpart for")
         clauses.append(text)
-    out = "; ".join(clauses)
+    out = " ".join(f"{c[0].upper()}{c[1:]}." for c in clauses)       # one sentence per robot and per finding
     return ("Does it carry over to models of real manipulators (pinocchio models at their own torque limits"
-            + (" and the UR5's velocity limits" if ur5 else "") + f", accurate plant)? {out[0].upper()}{out[1:]}.")
+            + (" and the UR5's velocity limits" if ur5 else "") + f", accurate plant)? {out}")
 
 
 def ordering_readings() -> dict:
