@@ -24,6 +24,8 @@ Equations and errata are not graded as results (the errata page holds them).
 
 from __future__ import annotations
 
+import math
+
 from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
@@ -97,6 +99,11 @@ def grade(evidence: Evidence, verdict: str) -> str:
         return "strong"
     return "moderate"
 _CTCS = [c for c in PAPER_TABLE1 if c.endswith("CTC")]
+
+
+def _floor(x: float, decimals: int) -> str:
+    """``x`` rounded *down* to ``decimals`` for a "≥" bound (1.69 reads 1.6, never a 1.7 it is below)."""
+    return f"{math.floor(round(x * 10 ** decimals, 9)) / 10 ** decimals:.{decimals}f}"
 _INDICES = ("IAE", "ITAE", "ISE", "ITSE")
 #: The common torque weights R1 = R2 of the conclusions chapter's sweep (besides R = 0); the verdict evaluates its
 #: points 3-6, which hold the sweep's best (``tests/test_verdict.py`` checks this on the whole sweep).
@@ -209,6 +216,8 @@ def _facts(data: str) -> dict:
     f["plus_ess"] = float(plus["step_ess"].max())
     f["minus_settle"] = int(np.isfinite(minus.groupby("parameter")["step_fod"].first()).sum())
     f["minus_fourier_max"] = float(minus["fourier_max_abs_error"].max())
+    f["minus_fourier_stopped"] = int((minus.groupby("parameter")[["fourier_diverged", "fourier_failed"]].any()
+                                      .any(axis=1)).sum())          # of the 2 parameters' Eq 12 runs
     # -- Eq 3's printed B_d at rest, against the exact zero-order hold
     A0, B0 = lpv_matrices(TwoLinkArm(), np.zeros(4))
     Bp, Bz = discretize(A0, B0, protocol.Ts, "paper")[1], discretize(A0, B0, protocol.Ts, "zoh")[1]
@@ -378,7 +387,7 @@ def claims_table(data=DATA) -> pd.DataFrame:
         ("§4.1: TSO's optimum beats the trial-and-error weights",
          f"FoD {PAPER_TABLE1['TSO-MPC']['fod']} against {PAPER_TRIAL_AND_ERROR['fod']}",
          f"both {fod(f['fod_optimum'])} (the paper's weights, its simulator): the FoD does not tell them apart",
-         "not testable as printed", E(1, 2, False, True, "the paper's times are interpolated, ours sampled"),
+         "not testable as printed", E(1, 2, False, True, "the paper's times appear to be interpolated, ours are sampled"),
          "errata-sampled-optimum"),
         ("§4.1, Table 1 re-tuned: TSO-MPC has the lowest FoD",
          f"{PAPER_TABLE1['TSO-MPC']['fod']} against {f['paper_ctc_fod'][0]:.3f} to {f['paper_ctc_fod'][1]:.3f}",
@@ -387,9 +396,9 @@ def claims_table(data=DATA) -> pd.DataFrame:
          "partly reproduced", E(1, f["mpc_trials"], True, True, "re-tuned under the reading chosen on Table 1"), "tuning-table1"),
         ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
          f"worst link: {ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.1f} % against ≥ "
-         f"{min(ts_paper[c] for c in _CTCS):.2f} s, ≥ {min(os_worst[c] for c in _CTCS):.1f} %",
-         f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {f['ctc_ts_min']:.2f} s, "
-         f"≥ {f['ctc_os_min']:.1f} % (our tuning)", "reproduced",
+         f"{_floor(min(ts_paper[c] for c in _CTCS), 2)} s, ≥ {_floor(min(os_worst[c] for c in _CTCS), 1)} %",
+         f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {_floor(f['ctc_ts_min'], 2)} s, "
+         f"≥ {_floor(f['ctc_os_min'], 1)} % (our tuning)", "reproduced",
          E(2, 2 * n_designs, False, f["ordering_readings"]["holds"] < f["ordering_readings"]["settles"],
            f"holds in {f['ordering_readings']['holds']} of {f['ordering_readings']['settles']} readings "
            "where the MPC settles"),
@@ -403,7 +412,8 @@ def claims_table(data=DATA) -> pd.DataFrame:
            "the paper's simulator; lowest under both ITSE readings" if f["t2_itse_lowest_both"] else
            "the ITSE read as the integral of (t e)²"), "setpoint-table2"),
         ("§4.3, Figures 4-5: TSO-MPC tracks the trajectory of Eq 12", "figures only",
-         f"within {bound(f['tracking_max'])} rad after 2 s (our tuned TSO-MPC, the paper's simulator)", "reproduced",
+         f"largest error {number(f['tracking_max'], 2)} rad after 2 s (our tuned TSO-MPC, the paper's simulator)",
+         "reproduced",
          E(1, f["tracking_n"], False, False, "figures only; ours: each joint's error"), "trajectory-figure5"),
         ("§4.4: +50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
          ("both settle, no steady-state error" if f["plus_settle"] and f["plus_ess"] == 0 else
@@ -411,8 +421,9 @@ def claims_table(data=DATA) -> pd.DataFrame:
          "reproduced" if f["plus_settle"] else "not reproduced",
          E(1, 4, False, True, "figures only; ours: 4 runs"), "robustness-verdict"),
         ("§4.4: −50 % mass or length errors leave an ignorable steady-state error", "Figures 6-7",
-         f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'}; "
-         f"trajectory errors up to {f['minus_fourier_max']:.1f} rad", minus,
+         f"{'neither settles' if f['minus_settle'] == 0 else str(f['minus_settle']) + ' of 2 settle'} on the step; "
+         + ("both trajectory runs diverge" if f["minus_fourier_stopped"] == 2 else
+            f"{f['minus_fourier_stopped']} of the 2 trajectory runs diverge"), minus,
          E(1, 4, False, True, "figures only; ours: 4 runs"), "robustness-verdict"),
         ("§5: the smaller the torque weight R, the better", "R = 0 at the optimum",
          f"R = {f['R_best']:.2g} gives FoD {fod(f['fod_R_best'])} against {fod(f['fod_R0'])} at R = 0 (Table 1's Q)",
