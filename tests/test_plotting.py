@@ -175,3 +175,10 @@ def test_show_matrix_typesets_numbers_without_reprs():
     assert repr(small) == "x =\n  [         0  1.500×10⁻⁷]" and r"1.500\times 10^{-7}" in small._repr_latex_()
     with pytest.raises(ValueError, match="values must be a vector or a matrix"):
         show_matrix("T", np.zeros((2, 2, 2)))
+
+
+def test_show_table_writes_negative_numbers_with_a_minus_sign():
+    frame = pd.DataFrame({"x": [-0.5177, 0.25, -3.0], "label": ["-a", "b", "c"], "n": [-2, 1, 0]})
+    t = show_table(frame, formats={"x": "{:+.4f}"})
+    assert t.text["x"].tolist() == ["−0.5177", "+0.2500", "−3.0000"]
+    assert t.text["label"].tolist() == ["-a", "b", "c"] and t.text["n"].tolist() == ["−2", "1", "0"]

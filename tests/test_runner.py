@@ -137,13 +137,16 @@ def _loky_children(proc=None) -> list:
 
 def test_loky_workers_end_with_the_run_on_every_exit_path(tmp_path):
     """A command's workers end when it does; a run that raised or was interrupted kills its workers at once;
-    a run of the API that ended normally keeps them for the next (they are idle, and end with the process)."""
+    a run of the API (or an in-process cli.main) that ended normally keeps them for the next (they are idle,
+    and end with the process)."""
     import psutil
 
     before = {c.pid for c in _loky_children()}
     assert sorted(k for k, _ in runner.execute(divmod, [(7, 2), (9, 4), (5, 5)], jobs=2)) == [(5, 5), (7, 2), (9, 4)]
     kept = [c for c in _loky_children() if c.pid not in before]
-    assert main(["study", "--out", str(tmp_path / "s"), "--optimizers", "tso", "random", *SMALL, "--jobs", "2"]) == 0
+    from tsompc.cli import entry                          # the command line's entry point (python -m tsompc)
+
+    assert entry(["study", "--out", str(tmp_path / "s"), "--optimizers", "tso", "random", *SMALL, "--jobs", "2"]) == 0
     psutil.wait_procs(kept, timeout=10)
     left = [c for c in _loky_children() if c.pid not in before]
     assert not left, [_cmdline(c) for c in left]

@@ -33,7 +33,7 @@ from pathlib import Path
 
 from ._version import git_commit
 
-__all__ = ["main", "write_results", "provenance", "git_commit"]
+__all__ = ["main", "entry", "write_results", "provenance", "git_commit"]
 
 
 def provenance(protocol, tables: dict, *, argv=None, jobs=1, backend="loky", elapsed=None, git=None,
@@ -336,8 +336,19 @@ def _command(argv) -> list[str]:
     return ["python", "-m", "tsompc", *(sys.argv[1:] if argv is None else argv)]
 
 
+def entry(argv=None) -> int:
+    """``python -m tsompc`` and the ``tsompc`` script: :func:`main`, then the command's loky workers end
+    with it, on every way out (an in-process :func:`main`, as in a test or a notebook, keeps them for its
+    next run; they end with that process)."""
+    try:
+        return main(argv)
+    finally:
+        if "tsompc.runner" in sys.modules:
+            sys.modules["tsompc.runner"].shutdown_workers()
+
+
 def main(argv=None) -> int:
-    """Entry point of ``python -m tsompc`` and of the ``tsompc`` script; returns the exit status.
+    """The command line, in process; returns the exit status (:func:`entry` is the script's entry point).
 
     Bad options give exit status 2 and one line naming the option, before anything is computed;
     an interrupted study (Ctrl-C, SIGTERM) keeps every finished run and gives 130.
@@ -361,9 +372,6 @@ def main(argv=None) -> int:
         out = getattr(args, "out", None)
         print(f"interrupted: every finished run is kept in {out}; the same command resumes", file=sys.stderr)
         return 130
-    finally:                                      # the command's loky workers end with it, on every way out
-        if "tsompc.runner" in sys.modules:
-            sys.modules["tsompc.runner"].shutdown_workers()
 
 
 def _reproduce(args, argv) -> int:

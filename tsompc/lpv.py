@@ -24,10 +24,13 @@ import scipy.linalg
 from ._validation import finite_array, positive_scalar
 from .arm import TwoLinkArm
 
-__all__ = ["lpv_matrices", "discretize", "DISCRETIZATIONS", "output_matrix"]
+__all__ = ["lpv_matrices", "discretize", "DISCRETIZATIONS", "DISCRETIZATION_WORDS", "output_matrix"]
 
 #: Names accepted by :func:`discretize`.
 DISCRETIZATIONS = ("zoh", "paper", "paper-pinv-Ad", "euler")
+#: The readers' names of :data:`DISCRETIZATIONS`, for tables.
+DISCRETIZATION_WORDS = {"zoh": "exact hold", "paper": "Eq 3 as printed", "paper-pinv-Ad": "Eq 3 read literally",
+                        "euler": "forward Euler"}
 
 
 def lpv_matrices(arm: TwoLinkArm, x) -> tuple[np.ndarray, np.ndarray]:

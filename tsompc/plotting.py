@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import html as _html
 import math
+import re
 from collections.abc import Callable, Mapping
 
 import matplotlib as mpl
@@ -200,6 +201,14 @@ def show_matrix(name: str, values, unit: str = "", digits: int = 4) -> Matrix:
     return Matrix(name, values, unit, digits)
 
 
+def _signed(value, text: str) -> str:
+    """A number's formatted ``text`` with a minus sign (U+2212) for its leading hyphen: one sign for
+    negative numbers in every table, whatever format made the text."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_)):
+        return re.sub(r"^-(?=[\d.∞])", "−", str(text))
+    return text
+
+
 def _missing(v) -> bool:
     return v is None or v is pd.NA or v is pd.NaT or (isinstance(v, (float, np.floating)) and math.isnan(v))
 
@@ -241,7 +250,7 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
         The data, with the code's column names.
     formats : mapping, optional
         Column (code name) -> a format string (``"{:.3f}"``) or a callable returning a string.  Other
-        columns: integers with thin-space thousands from 10 000 on (1257, 20 000), floats to 4 significant digits, very small or large
+        columns: negative numbers with a minus sign (−), integers with thin-space thousands from 10 000 on (1257, 20 000), floats to 4 significant digits, very small or large
         ones as ``1.234×10⁻⁵`` (never e-notation), NaN as "–", inf as "∞", booleans as yes/no.
     names : mapping, optional
         Column (code name) -> the name shown; other columns keep theirs.
@@ -294,7 +303,8 @@ def show_table(frame: pd.DataFrame, formats: Mapping[str, str | Callable] | None
     for c in df.columns:
         f = formats.get(c)
         fn = _default_format if f is None else (f.format if isinstance(f, str) else f)
-        cells[names.get(c, c)] = [_default_format(v) if _missing(v) or _infinite(v) else fn(v) for v in df[c]]
+        cells[names.get(c, c)] = [_default_format(v) if _missing(v) or _infinite(v) else _signed(v, fn(v))
+                                  for v in df[c]]
     text = pd.DataFrame(cells, columns=[names.get(c, c) for c in df.columns])
     text.columns = [str(c) for c in text.columns]
     text.columns.name = None
