@@ -183,7 +183,7 @@ def test_the_front_pages_fair_summary_reads_in_its_degenerate_cases():
 
 
 def test_a_lower_bound_is_rounded_down():
-    from tsompc.verdict import _floor
+    from tsompc.prose import at_least as _floor
 
     assert _floor(1.69, 1) == "1.6" and _floor(1.7884, 1) == "1.7" and _floor(0.52, 2) == "0.52"
     assert _floor(0.3, 1) == "0.3"                        # 0.3 * 10 is 3.0000000000000004: not 2.9

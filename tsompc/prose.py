@@ -8,6 +8,7 @@ One home for each kind of number the book prints (issue 24):
 - :func:`fod` -- a figure of demerit (Eq 9): four decimals, ``"∞"`` for a design that never settles;
 - :func:`sci` -- a small or large quantity: ``7.1×10⁻⁵``, never e-notation;
 - :func:`bound` -- an upper bound for "within ...": rounded up, never below the value;
+- :func:`at_least` -- a lower bound for "≥ ...": rounded down, never above the value;
 - :func:`below` -- a value at round-off: ``"below 10⁻¹⁵"`` (the next power of ten up), ``"exactly 0"``;
 - :func:`number` -- any other quantity: ``digits`` significant digits inside [10⁻³, 10⁴), :func:`sci` outside,
   ``"0"`` at round-off (below ``tiny``), ``"∞"``;
@@ -127,6 +128,13 @@ def bound(x, digits: int = 2) -> str:
     e = math.floor(math.log10(v)) - digits + 1
     up = math.ceil(round(v / 10.0 ** e, 9)) * 10.0 ** e      # round(): 5.3000000001 is 5.3, not 5.4
     return number(up, digits)
+
+
+def at_least(x, decimals: int) -> str:
+    """A lower bound of ``x`` for "≥ ..." in prose: ``x`` rounded *down* to ``decimals`` (1.69 reads 1.6, never a
+    1.7 that the value is below; the mirror of :func:`bound`)."""
+    v = _real(x, "x")
+    return f"{math.floor(round(v * 10 ** decimals, 9)) / 10 ** decimals:.{decimals}f}"
 
 
 def below(x) -> str:

@@ -24,7 +24,6 @@ Equations and errata are not graded as results (the errata page holds them).
 
 from __future__ import annotations
 
-import math
 
 from functools import lru_cache
 from pathlib import Path
@@ -34,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from .paper import PAPER_TABLE1, PAPER_TABLE2, PAPER_TRIAL_AND_ERROR
-from .prose import bound, fod, listing, number, of_total, span, sci  # noqa: F401  (sci: the prose format the chapters import from here)
+from .prose import at_least, bound, fod, listing, number, of_total, span, sci  # noqa: F401  (sci: the prose format the chapters import from here)
 from .readings import OS_TOLERANCE, READING_NAMES
 
 __all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "GRADING_RULE", "Evidence", "grade", "criteria",
@@ -99,11 +98,6 @@ def grade(evidence: Evidence, verdict: str) -> str:
         return "strong"
     return "moderate"
 _CTCS = [c for c in PAPER_TABLE1 if c.endswith("CTC")]
-
-
-def _floor(x: float, decimals: int) -> str:
-    """``x`` rounded *down* to ``decimals`` for a "≥" bound (1.69 reads 1.6, never a 1.7 it is below)."""
-    return f"{math.floor(round(x * 10 ** decimals, 9)) / 10 ** decimals:.{decimals}f}"
 _INDICES = ("IAE", "ITAE", "ISE", "ITSE")
 #: The common torque weights R1 = R2 of the conclusions chapter's sweep (besides R = 0); the verdict evaluates its
 #: points 3-6, which hold the sweep's best (``tests/test_verdict.py`` checks this on the whole sweep).
@@ -396,9 +390,9 @@ def claims_table(data=DATA) -> pd.DataFrame:
          "partly reproduced", E(1, f["mpc_trials"], True, True, "re-tuned under the reading chosen on Table 1"), "tuning-table1"),
         ("§4.1, §5: TSO-MPC settles faster, overshoots less than every CTC",
          f"worst link: {ts_paper['TSO-MPC']:.2f} s, {os_worst['TSO-MPC']:.1f} % against ≥ "
-         f"{_floor(min(ts_paper[c] for c in _CTCS), 2)} s, ≥ {_floor(min(os_worst[c] for c in _CTCS), 1)} %",
-         f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {_floor(f['ctc_ts_min'], 2)} s, "
-         f"≥ {_floor(f['ctc_os_min'], 1)} % (our tuning)", "reproduced",
+         f"{at_least(min(ts_paper[c] for c in _CTCS), 2)} s, ≥ {at_least(min(os_worst[c] for c in _CTCS), 1)} %",
+         f"{f['mpc_ts_max']:.2f} s, {f['mpc_os_max']:.1f} % against ≥ {at_least(f['ctc_ts_min'], 2)} s, "
+         f"≥ {at_least(f['ctc_os_min'], 1)} % (our tuning)", "reproduced",
          E(2, 2 * n_designs, False, f["ordering_readings"]["holds"] < f["ordering_readings"]["settles"],
            f"holds in {f['ordering_readings']['holds']} of {f['ordering_readings']['settles']} readings "
            "where the MPC settles"),
