@@ -172,6 +172,23 @@ def test_an_iteration_cap_is_reported_not_returned():
     assert np.isnan(plans).any()
 
 
+def test_a_stopped_loop_is_not_solved_again_and_keeps_its_state():
+    # a loop whose solve fails stops (failed_at) and holds its state; it costs no further solves: the
+    # iterations spent are at most max_iter for each sample up to its failure, not for every sample
+    rob = robot_by_name("ur5-3")
+    plant, ref = RobotPlant(rob), robot_step(rob)
+    Q = np.array([[1.0] * 3 + [1e-4] * 3, [1.0] * 3 + [1e-4] * 3])
+    R = np.array([[1e-8] * 3, [1e-8] * 3])
+    mpc = RobotMPC(rob, Q, R, rate_limits=0.97 * rob.qd_max, max_iter=1, on_failure="nan")
+    resp = mpc.simulate(plant, ref, duration=0.5)
+    assert resp.failed.all()
+    K = resp.u.shape[1]
+    assert K == 50 and np.all(resp.failed_at < K)
+    assert mpc.n_iterations <= int(np.sum(resp.failed_at)) * mpc.max_iter
+    for p, k in enumerate(resp.failed_at):
+        assert np.all(resp.x[p, k:] == resp.x[p, k]) and np.all(resp.u[p, k - 1:] == 0.0)
+
+
 @pytest.mark.parametrize("kwargs,message", [
     ({"rate_limits": -1.0}, "rate_limits must be a number or one bound per joint > 0"),
     ({"rate_limits": [1.0, 2.0]}, r"rate_limits must be .* shape \(3,\)"),

@@ -593,6 +593,9 @@ def _simulate(dyn, grav, pdyn, pgrav, Rref, x0, Q, R, Ts, mode, umax, max_iter, 
     for k in range(K):
         r = Rref[k:k + Hp + 1]
         for p in range(P):
+            if not alive[p]:
+                # a stopped loop (diverged or failed) keeps its last state and a zero torque: no solve
+                continue
             if limits is None:
                 s, it = _solve_agent(dyn, grav, x[p], r, Q[p], R[p], Ts, mode, umax, max_iter, plans[p], warm[p],
                                      plans[p], ws)
