@@ -23,11 +23,29 @@ def _recomputes(path) -> bool:
         return bool(json.load(fh).get("metadata", {}).get("tsompc", {}).get("recomputes"))
 
 
+#: The test files that run longest (a minute or so each on one core: browsers, JupyterLab, killed and
+#: resumed subprocesses), longest first. xdist (``--dist loadfile``) hands files to its workers in the
+#: order collected; these go first, then the chapters, then the many short files, so that no worker is
+#: left with a long file while the other has finished (a scheduling hint only: the order of the tests
+#: within a file, and every result, stay as they are).
+LONG_FILES = ("test_browser.py", "test_crash.py", "test_jupyterlab.py", "test_runner.py", "test_study.py",
+              "test_qp.py", "test_robot_results.py", "test_cli.py")
+
+
+def _schedule(item) -> tuple:
+    name = item.path.name
+    if name in LONG_FILES:
+        return (0, LONG_FILES.index(name))
+    return (1, 0) if item.path.suffix == ".ipynb" else (2, 0)
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         path = getattr(item, "path", None)
         if path is not None and path.suffix == ".ipynb" and _recomputes(path):
             item.add_marker(pytest.mark.recompute)
+    if all(getattr(item, "path", None) is not None for item in items):
+        items.sort(key=_schedule)                     # stable: each file's tests keep their order
 
 
 @pytest.fixture(scope="session")
@@ -46,3 +64,4 @@ def robots_compiled():
     finally:
         sys.path.pop(0)
     compiled("robots")
+    compiled("limits")

@@ -5,9 +5,9 @@ process that meets a cold cache compiles every kernel it calls (the robots' engi
 a minute of one core). Run first, one process per group in parallel, this fills the cache
 (``cache=True`` kernels) so that the test processes load the kernels instead::
 
-    python tests/warm_numba.py paper & python tests/warm_numba.py robots & wait
+    python tests/warm_numba.py paper limits & python tests/warm_numba.py robots & wait
 
-Each group calls the public paths the tests and chapters call, at the smallest sizes (a two-agent,
+The groups ``paper`` and ``limits`` together take about as long as ``robots``. Each group calls the public paths the tests and chapters call, at the smallest sizes (a two-agent,
 one-iteration tuning run of every controller and variant), so that the compiled signatures are the
 ones the tests use. Under an exclusive file lock per group (:func:`compiled`), concurrent callers
 wait for the first one instead of compiling the same kernels again.
@@ -33,18 +33,23 @@ def paper() -> None:
     from tsompc.names import FAIR_VARIANTS
     from tsompc.protocol import Protocol, fod_objective
 
+    from tsompc import Plant, TwoLinkArm, simulate, step
+
     for controller in ("mpc", "ctc"):
         for protocol in (Protocol(), Protocol().accurate_plant()):      # the paper's simulator, the accurate plant
             lb, ub = protocol.bounds(controller)
             fod_objective(protocol, controller)(np.vstack([lb + 0.25 * (ub - lb), lb + 0.75 * (ub - lb)]))
+    mpc = Protocol().mpc([[0.1, 50.0, 0.0, 0.0], [0.1, 47.0, 0.0, 0.15]])
+    for integrator in ("euler", "dopri"):                 # the controllers' own loop, step by step
+        simulate(mpc, Plant(TwoLinkArm(), integrator=integrator), step(), 0.03)
         for variant in FAIR_VARIANTS[controller]:
             fair.run_one("random", controller, "itae", 0, variant=variant, n_agents=2, n_iter=1)
 
 
 def robots() -> None:
-    """The robots' engine: the box and the limited MPC, every CTC variant, the plant, the QP entries."""
+    """The robots' engine without state limits: the box MPC, every CTC variant, the plant."""
     from tsompc.closed_loop import simulate
-    from tsompc.qp import solve_box_qp, solve_soft_qp
+    from tsompc.qp import solve_box_qp
     from tsompc.robots import RobotCTC, RobotMPC, RobotPlant, fast, robot_model_matrices, robot_step, study, two_link
 
     rob = two_link(vertical=True)
@@ -52,7 +57,6 @@ def robots() -> None:
     mpc = RobotMPC(rob, np.ones(4), np.zeros(2))
     mpc.simulate(plant, ref, duration=0.03)
     simulate(mpc, plant, ref, duration=0.02, x0=rob.x0)
-    RobotMPC(rob, np.ones(4), np.zeros(2), rate_limits=[5.0, 5.0]).simulate(plant, ref, duration=0.03)
     for saturation in ("clip", "scale"):
         simulate(RobotCTC(rob, kp=[10.0, 10.0], kd=[5.0, 5.0], saturation=saturation), plant, ref, duration=0.02,
                  x0=rob.x0)
@@ -62,13 +66,22 @@ def robots() -> None:
     for kind in ("mpc", "ctc"):                          # every path of the robot study, at the smallest size
         study.run_one("two-link-vertical", "random", kind, 0, n_agents=2, n_iter=1)
     study.run_one("ur5-3-cyl", "random", "ctc", 0, variant="limited", n_agents=2, n_iter=1, measure_design=False)
+    solve_box_qp(np.eye(3), np.ones(3), -np.ones(3), np.ones(3))
+
+
+def limits() -> None:
+    """The robots' MPC with state limits: the soft QP (:func:`tsompc.qp.soft_qp`) in the closed loop."""
+    from tsompc.qp import solve_soft_qp
+    from tsompc.robots import RobotMPC, RobotPlant, robot_step, study, two_link
+
+    rob = two_link(vertical=True)
+    RobotMPC(rob, np.ones(4), np.zeros(2), rate_limits=[5.0, 5.0]).simulate(RobotPlant(rob), robot_step(rob),
+                                                                             duration=0.03)
     study.run_one("ur5-3-cyl", "random", "mpc", 0, variant="limits", n_agents=2, n_iter=1, measure_design=False)
-    H = np.eye(3)
-    solve_box_qp(H, np.ones(3), -np.ones(3), np.ones(3))
-    solve_soft_qp(H, np.ones(3), -np.ones(3), np.ones(3), np.ones((1, 3)), np.zeros(1), 10.0)
+    solve_soft_qp(np.eye(3), np.ones(3), -np.ones(3), np.ones(3), np.ones((1, 3)), np.zeros(1), 10.0)
 
 
-GROUPS = {"paper": paper, "robots": robots}
+GROUPS = {"paper": paper, "robots": robots, "limits": limits}
 
 
 def _lock(group: str) -> Path:
