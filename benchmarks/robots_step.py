@@ -23,9 +23,10 @@ same design, same closed loop, one design and a population of 30: ``general / sp
 
 Then the MPC that knows the robot's limits (``--limits``, on by default): the study's variant
 ``limits`` (:func:`tsompc.robots.study._mpc_limits`: the velocity limits x 0.97 and the position
-limits where they can bind as softened state constraints, :mod:`tsompc.qp`) on the UR5-3 and UR5-6, the step of the
-study, ``Q = (1, Qd = 1e-3)``, ``R = 1e-8``: per closed-loop step the compiled engine with the limits
-(``limits_us``) and without (``box_us``), CVXPY with the same limits (``cvxpy_limits_us``, the
+limits where they can bind as softened state constraints, :mod:`tsompc.qp`) on the robots of the
+study (``--limit-robots``, default the UR5-3 and UR5-6 with plausible inertias and the Panda), the
+step of the study, ``Q = (1, Qd = 1e-3)``, ``R = 1e-8``: per closed-loop step the compiled engine
+with the limits (``limits_us``) and without (``box_us``), CVXPY with the same limits (``cvxpy_limits_us``, the
 reference, :class:`tsompc.robots.CvxpyRobotMPC`), ``limits_ratio = cvxpy_limits_us / limits_us``
 (target >= 100 on the UR5-6), active-set iterations per solve, and the largest relative difference
 of the first moves on the states of the CVXPY loop (``limits_max_rel_diff``).
@@ -140,6 +141,10 @@ def paper_case(duration, repeats, P=30):
     return out
 
 
+#: The robots of issue 22's study (the safe step; the UR5 with plausible inertias, the Panda).
+LIMIT_ROBOTS = ("ur5-3-cyl", "ur5-6-cyl", "panda")
+
+
 def limits(names, duration, cvxpy_steps, repeats):
     """The compiled engine with the study's state limits against CVXPY with the same, per closed-loop step."""
     from tsompc.closed_loop import simulate
@@ -225,6 +230,8 @@ def main(argv=None):
     parser.add_argument("--no-limits", action="store_true", help="skip the engine with state limits")
     parser.add_argument("--only-limits", action="store_true", help="run the engine with state limits only")
     parser.add_argument("--csv", default=None, help="also write the per-robot tables (with provenance) to this CSV")
+    parser.add_argument("--limit-robots", nargs="+", default=list(LIMIT_ROBOTS), metavar="NAME",
+                        help=f"the robots of the limits benchmark (default {' '.join(LIMIT_ROBOTS)}: the study's)")
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
     duration, cvx_steps, repeats = (0.5, 20, 3) if args.quick else (2.0, 60, 5)
@@ -232,10 +239,10 @@ def main(argv=None):
     out = {"OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "Ts_us": TS * 1e6, "horizon": 10,
            "quick": args.quick}
     if not args.no_limits:
-        out["limits"] = limits(("ur5-3", "ur5-6"), 3.0 if not args.quick else 1.0, cvx_steps, repeats)
+        out["limits"] = limits(tuple(args.limit_robots), 3.0 if not args.quick else 1.0, cvx_steps, repeats)
         print("The MPC with the limits in its QP (compiled) against CVXPY with the same limits, per step")
         for r in out["limits"]:
-            print(f"  {r['robot']:6s} {r['limit_rows']:4d} rows: limits {r['limits_us']:8.1f} us, box only "
+            print(f"  {r['robot']:9s} {r['limit_rows']:4d} rows: limits {r['limits_us']:8.1f} us, box only "
                   f"{r['box_us']:7.1f} us ({r['limits_over_box']:.1f}x), CVXPY {r['cvxpy_limits_us']:8.0f} us: ratio "
                   f"{r['limits_ratio']:5.0f} (target 100); {r['iterations_per_solve']:.2f} iterations a solve, "
                   f"{r['softened_solves']} softened, peak rate / limit {r['peak_rate_ratio']:.4f}, max rel diff "

@@ -320,7 +320,7 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     K = loop_samples(duration, Ts, P, H)
     R, Acc = reference.sample(Ts, K + H + 1)
     x = np.zeros((P, nx)) if x0 is None else as_batch("x0", x0, nx)
-    x = np.ascontiguousarray(np.broadcast_to(x, (P, nx)), dtype=float)
+    x = np.array(np.broadcast_to(x, (P, nx)), dtype=float, order="C")
 
     X = np.empty((P, K + 1, nx))
     U = np.zeros((P, K, nj))

@@ -546,7 +546,7 @@ class CondensedMPC:
         K = loop_samples(duration, Ts, P, self.preview)
         Rref, _ = reference.sample(Ts, K + self.preview + 1)
         x = np.zeros((P, 4)) if x0 is None else as_batch("x0", x0, 4)
-        x = np.ascontiguousarray(np.broadcast_to(x, (P, 4)), dtype=float)
+        x = np.array(np.broadcast_to(x, (P, 4)), dtype=float, order="C")
         pparams = np.ascontiguousarray(np.array([a.params for a in plant.arms]))
         X = np.empty((P, K + 1, 4))
         U = np.zeros((P, K, 2))

@@ -167,8 +167,8 @@ def mpc_design(Q, R, arm, horizon: int, Ts: float, u_max: float, discretization:
     if len(sizes) > 1:
         raise ValueError(f"Q, R and arm disagree on the number of agents: {sorted(sizes)}")
     P = sizes.pop() if sizes else 1
-    Q = np.ascontiguousarray(np.broadcast_to(Q.reshape(-1, 4), (P, 4)))
-    R = np.ascontiguousarray(np.broadcast_to(R.reshape(-1, 2), (P, 2)))
+    Q = np.array(np.broadcast_to(Q.reshape(-1, 4), (P, 4)), order="C")
+    R = np.array(np.broadcast_to(R.reshape(-1, 2), (P, 2)), order="C")
     horizon = positive_int("horizon", horizon)
     if horizon > MAX_HORIZON:
         raise ValueError(f"horizon must be an integer in [1, {MAX_HORIZON}] (MAX_HORIZON); got {horizon}")

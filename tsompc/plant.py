@@ -247,7 +247,7 @@ class Plant:
             if ub.shape[0] != 1:
                 raise ValueError(f"u must hold one torque row or one per state; got {ub.shape[0]} rows "
                                  f"for {xb.shape[0]} states")
-            ub = np.ascontiguousarray(np.broadcast_to(ub, xb.shape[:1] + (2,)))
+            ub = np.array(np.broadcast_to(ub, xb.shape[:1] + (2,)), order="C")
         if self._params.shape[0] not in (1, xb.shape[0]):
             raise ValueError(f"this plant holds {self._params.shape[0]} arms; got {xb.shape[0]} states")
         out = np.empty_like(xb)

@@ -683,8 +683,8 @@ def _check_qp(H, g, lo, hi):
     if asym > _SYMMETRY_RTOL * scale:
         raise ValueError(f"H must be symmetric: max |H - H^T| <= {_SYMMETRY_RTOL:g} max |H|; "
                          f"got max |H - H^T| = {asym:.3g} with max |H| = {scale:.3g}")
-    lo = np.ascontiguousarray(np.broadcast_to(finite_array("lo", lo), (n,)), dtype=float)
-    hi = np.ascontiguousarray(np.broadcast_to(finite_array("hi", hi), (n,)), dtype=float)
+    lo = np.array(np.broadcast_to(finite_array("lo", lo), (n,)), dtype=float, order="C")
+    hi = np.array(np.broadcast_to(finite_array("hi", hi), (n,)), dtype=float, order="C")
     if np.any(lo >= hi):
         raise ValueError(f"lo must lie below hi in every entry; got lo = {lo.tolist()}, hi = {hi.tolist()}")
     return H, g, lo, hi
@@ -764,7 +764,7 @@ def solve_soft_qp(H, g, lo, hi, A, b, rho, x0=None, active=None, max_iter: int =
     b = np.ascontiguousarray(finite_array("b", b))
     if b.shape != (m,):
         raise ValueError(f"b must have shape ({m},); got {b.shape}")
-    rho = np.ascontiguousarray(np.broadcast_to(finite_array("rho", rho), (m,)), dtype=float)
+    rho = np.array(np.broadcast_to(finite_array("rho", rho), (m,)), dtype=float, order="C")
     if np.any(rho <= 0):
         raise ValueError(f"rho must be > 0 for every row; got min {rho.min() if m else 0.0}")
     max_iter = positive_int("max_iter", max_iter)

@@ -97,6 +97,8 @@ TABLES: dict[str, Table] = {
                                           require_provenance=True),
     # measurements without a provenance record (their rows carry the machine and the date)
     "nmpc_step.csv": Table(("plant", "task", "controller"), None, "NMPC benchmark"),
+    "robots_step.csv": Table(("table", "robot", "case"), None, "robots' MPC engine benchmark",
+                             complete=("table", "robot")),
     "execution_times.csv": Table(("notebook",), None, "execution times"),
     "tuner_cost.csv": Table(("protocol", "controller", "optimizer"), "tuner_cost_provenance.json", "tuner cost benchmark",
                             require_provenance=True),

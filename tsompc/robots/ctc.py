@@ -113,8 +113,8 @@ class RobotCTC:
         shape = (1, n) if shape == (n,) else shape
         self.robot = robot
         self.n_joints = n
-        self.kp = np.ascontiguousarray(np.broadcast_to(kp, shape))
-        self.kd = np.ascontiguousarray(np.broadcast_to(kd, shape))
+        self.kp = np.array(np.broadcast_to(kp, shape), order="C")
+        self.kd = np.array(np.broadcast_to(kd, shape), order="C")
         self.n_agents = shape[0]
         self.u_max = torque_limits(robot, u_max)
         self.gravity_compensation = bool(gravity_compensation)

@@ -383,7 +383,7 @@ def _stack(robot, **arrays):
     n = robot.dof
     checked = [finite_array(k, v, (n,)) for k, v in arrays.items()]
     lead = np.broadcast_shapes(*(a.shape[:-1] for a in checked))
-    flat = [np.ascontiguousarray(np.broadcast_to(a, lead + (n,)).reshape(-1, n)) for a in checked]
+    flat = [np.array(np.broadcast_to(a, lead + (n,)).reshape(-1, n), order="C") for a in checked]
     return lead, flat
 
 

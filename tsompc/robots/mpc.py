@@ -131,8 +131,8 @@ def robot_mpc_design(robot, Q, R, horizon, Ts, u_max, gravity):
     if len(sizes) > 1:
         raise ValueError(f"Q and R disagree on the number of agents: {sorted(sizes)}")
     P = sizes.pop() if sizes else 1
-    Q = np.ascontiguousarray(np.broadcast_to(Q.reshape(-1, 2 * n), (P, 2 * n)))
-    R = np.ascontiguousarray(np.broadcast_to(R.reshape(-1, n), (P, n)))
+    Q = np.array(np.broadcast_to(Q.reshape(-1, 2 * n), (P, 2 * n)), order="C")
+    R = np.array(np.broadcast_to(R.reshape(-1, n), (P, n)), order="C")
     horizon = positive_int("horizon", horizon)
     if horizon > MAX_HORIZON:
         raise ValueError(f"horizon must be an integer in [1, {MAX_HORIZON}] (MAX_HORIZON); got {horizon}")
@@ -874,7 +874,7 @@ class RobotMPC:
         if Rref.shape[1] != 2 * n:
             raise ValueError(f"reference has {Rref.shape[1]} state columns; expected {2 * n}")
         x = self.robot.x0 if x0 is None else x0
-        x = np.ascontiguousarray(np.broadcast_to(finite_array("x0", x, (2 * n,)), (P, 2 * n)), dtype=float)
+        x = np.array(np.broadcast_to(finite_array("x0", x, (2 * n,)), (P, 2 * n)), dtype=float, order="C")
         X = np.empty((P, K + 1, 2 * n))
         U = np.zeros((P, K, n))
         diverged_at = np.full(P, -1)

@@ -120,7 +120,7 @@ class RobotPlant:
             if ub.shape[0] != 1:
                 raise ValueError(f"u must hold one torque row or one per state; got {ub.shape[0]} rows "
                                  f"for {xb.shape[0]} states")
-            ub = np.ascontiguousarray(np.broadcast_to(ub, (xb.shape[0], n)))
+            ub = np.array(np.broadcast_to(ub, (xb.shape[0], n)), order="C")
         out = np.empty_like(xb)
         self._check_rows(xb.shape[0])
         self.n_substeps += robot_dopri_zoh(self._dyn, self._grav, xb, ub, self.Ts, self.rtol, self.atol,
