@@ -1,7 +1,8 @@
 """Test configuration: hypothesis runs derandomized in CI, so a CI run is repeatable; the cells of
 every chapter that recomputes committed results (notebook metadata ``{"tsompc": {"recomputes": true}}``)
 carry the ``recompute`` marker, so that ``pytest -m recompute tests book`` runs every check of the
-reproducibility contract, as ``.ci/run`` does under an emulated foreign platform."""
+reproducibility contract (``.ci/run`` runs its tests, ``-m recompute tests``, under an emulated foreign
+platform)."""
 
 import functools
 import json
