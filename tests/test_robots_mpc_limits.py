@@ -103,6 +103,37 @@ def test_the_engine_with_rate_limits_agrees_with_daqp_and_cvxpy_on_100_states(na
         assert len(infeasible) >= 5
 
 
+def test_the_plans_along_a_closed_loop_on_an_ill_conditioned_arm_are_daqps():
+    # the UR5-6 with plausible inertias and R = 1e-8: the QP's smallest eigenvalues are about 1e-8, so a
+    # bound kept with a multiplier of -6e-7 (inside the box solver's sign tolerance) moved a first
+    # torque by 15 N m; on every state of the study's step (the plans cold, as at a loop's start) the
+    # engine's plan must have DAQP's cost and first move
+    import daqp
+
+    rob = robot_by_name("ur5-6-cyl")
+    n = rob.dof
+    Q, R = np.r_[np.ones(n), np.full(n, 1e-3)], np.full(n, 1e-8)
+    lim = 0.97 * rob.qd_max
+    mpc = RobotMPC(rob, Q, R, rate_limits=lim)
+    ref = robot_step(rob)
+    resp = mpc.simulate(RobotPlant(rob), ref, duration=0.5)
+    windows = ref.sample(mpc.Ts, 50 + HP + 1)[0]
+    one = RobotMPC(rob, Q, R, rate_limits=lim)
+    for k in range(0, 50, 2):
+        x, w = resp.x[0, k], windows[k:k + HP + 1]
+        qp = robot_condensed_qp(one, x, w)
+        H, g, A, b = qp["H"], qp["g"], qp["A"], qp["b"]
+        N, m = g.size, b.size
+        ref_x, _, exitflag, _ = daqp.solve(H, g, np.ascontiguousarray(A), np.r_[qp["hi"], b],
+                                           np.r_[qp["lo"], np.full(m, -1e30)], np.zeros(N + m, np.int32),
+                                           primal_tol=1e-12)
+        assert exitflag == 1, k
+        u = one.plan(x, w)[0].reshape(-1)
+        cost = lambda U: 0.5 * U @ H @ U + g @ U + qp["rho"] @ np.maximum(A @ U - b, 0.0)
+        assert cost(u) <= cost(ref_x) + 1e-7 * abs(cost(ref_x)), k
+        np.testing.assert_allclose(u[:n], ref_x[:n], atol=1e-4 * rob.u_max.max(), rtol=0, err_msg=str(k))
+
+
 def test_a_limit_out_of_reach_changes_nothing_and_the_defaults_are_the_box_qp():
     rob = robot_by_name("ur5-3")
     rng = np.random.default_rng(1)
