@@ -103,22 +103,24 @@ def test_the_engine_with_rate_limits_agrees_with_daqp_and_cvxpy_on_100_states(na
         assert len(infeasible) >= 5
 
 
-def test_the_plans_along_a_closed_loop_on_an_ill_conditioned_arm_are_daqps():
+@pytest.mark.parametrize("limits", [True, False], ids=["rate limits", "box only"])
+def test_the_plans_along_a_closed_loop_on_an_ill_conditioned_arm_are_daqps(limits):
     # the UR5-6 with plausible inertias and R = 1e-8: the QP's smallest eigenvalues are about 1e-8, so a
-    # bound kept with a multiplier of -6e-7 (inside the box solver's sign tolerance) moved a first
-    # torque by 15 N m; on every state of the study's step (the plans cold, as at a loop's start) the
-    # engine's plan must have DAQP's cost and first move
+    # bound kept with a multiplier of -6e-7 (inside a sign tolerance of 1e-11 relative) moved a first
+    # torque by 15 N m (with the rate limits) and by 4 N m (box only); on every other state of the
+    # study's step (the plans cold, as at a loop's start) the engine's plan must have DAQP's cost and
+    # first move
     import daqp
 
     rob = robot_by_name("ur5-6-cyl")
     n = rob.dof
     Q, R = np.r_[np.ones(n), np.full(n, 1e-3)], np.full(n, 1e-8)
-    lim = 0.97 * rob.qd_max
-    mpc = RobotMPC(rob, Q, R, rate_limits=lim)
+    kw = {"rate_limits": 0.97 * rob.qd_max} if limits else {}
+    mpc = RobotMPC(rob, Q, R, **kw)
     ref = robot_step(rob)
     resp = mpc.simulate(RobotPlant(rob), ref, duration=0.5)
     windows = ref.sample(mpc.Ts, 50 + HP + 1)[0]
-    one = RobotMPC(rob, Q, R, rate_limits=lim)
+    one = RobotMPC(rob, Q, R, **kw)
     for k in range(0, 50, 2):
         x, w = resp.x[0, k], windows[k:k + HP + 1]
         qp = robot_condensed_qp(one, x, w)

@@ -76,11 +76,12 @@ STATUS = {OK: "optimal", MAXITER: "iteration cap", NOT_PD: "Hessian not positive
           DEPENDENT: "working set linearly dependent"}
 _PIVOT_TOL = 1e-13       # Cholesky pivot relative to its diagonal entry
 _LAMBDA_TOL = 1e-11      # multiplier sign test, relative to |g| + |H| max|bound|
-# ... of the soft solver: 1e-11 let a bound with multiplier -6e-7 stand on the UR5-6 with plausible inertias,
-# whose Hessian has eigenvalues of 1e-8 (R): releasing it moves a torque by 15 N m and lowers the cost by
-# 2.6e-5 relative (benchmarks/robots_step.py, tests/test_robots_mpc_limits.py); the rounding of the
-# gradient is about 1e-16 x |H| max|bound| x sqrt(n), a hundred times below this
-_SOFT_LAMBDA_TOL = 1e-14
+# ... of the soft solver and of the robots' box QPs: 1e-11 let a bound with multiplier -6e-7 stand on the UR5-6
+# with plausible inertias, whose Hessian has eigenvalues of 1e-8 (R): releasing it moves a torque by 15 N m
+# and lowers the cost by 2.6e-5 relative (benchmarks/robots_step.py, tests/test_robots_mpc_limits.py); the
+# rounding of the gradient is about 1e-16 x |H| max|bound| x sqrt(n), a hundred times below this.  The
+# two-link engine keeps 1e-11 (its committed results are bit-identical with it; its QPs are well conditioned)
+TIGHT_LAMBDA_TOL = 1e-14
 _SCHUR_TOL = 1e-12       # Schur-complement pivot relative to its diagonal entry
 _STEP_TOL = 1e-13        # a row blocks a step only if |a_k^T p| > this x nf x max|a_k| x max|p|
 _ZERO_STEP = 1e-13       # a step with max|p| below this x max|bound| is rounding: no line search
@@ -190,12 +191,14 @@ def start_from(H, g, lo, hi, guess, has_guess, x, state, idx, rhs, L, y):
 
 
 @numba.njit(cache=True)
-def box_qp(H, g, lo, hi, x, state, max_iter, idx, rhs, L, y, bidx):
+def box_qp(H, g, lo, hi, x, state, max_iter, idx, rhs, L, y, bidx, lam_rel=_LAMBDA_TOL):
     """Primal active-set method for ``min 1/2 x'Hx + g'x`` s.t. ``lo <= x <= hi`` (module docstring).
 
     On entry ``x`` is feasible and ``state[i]`` is -1 / +1 where ``x[i]`` is at its lower / upper
     bound and 0 elsewhere; on exit ``x`` is the minimiser.  ``idx``, ``bidx`` (int), ``rhs``, ``y``
-    (n,) and ``L`` (n, n) are work arrays.  Returns ``(status, iterations)``.
+    (n,) and ``L`` (n, n) are work arrays; ``lam_rel`` the multiplier sign test's tolerance relative to
+    ``|g| + |H| max|bound|`` (default 1e-11, the two-link engine's; the robots' engine passes
+    :data:`TIGHT_LAMBDA_TOL`).  Returns ``(status, iterations)``.
     """
     n = g.shape[0]
     hmax = 0.0
@@ -205,7 +208,7 @@ def box_qp(H, g, lo, hi, x, state, max_iter, idx, rhs, L, y, bidx):
         hmax = max(hmax, abs(H[i, i]))
         gmax = max(gmax, abs(g[i]))
         bmax = max(bmax, abs(lo[i]), abs(hi[i]))
-    lam_tol = _LAMBDA_TOL * (gmax + hmax * bmax)
+    lam_tol = lam_rel * (gmax + hmax * bmax)
     for it in range(max_iter):
         nf = 0
         nb = 0
@@ -437,7 +440,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam, fresh=
         hmax = max(hmax, abs(H[i, i]))
         gmax = max(gmax, abs(g[i]))
         bmax = max(bmax, abs(lo[i]), abs(hi[i]))
-    lam_tol = _SOFT_LAMBDA_TOL * (gmax + hmax * bmax)
+    lam_tol = TIGHT_LAMBDA_TOL * (gmax + hmax * bmax)
     _classify(A, b, x, cstate, res)
     for k in range(m):
         lam[k] = 0.0

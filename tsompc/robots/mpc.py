@@ -79,7 +79,7 @@ from ..arm import TORQUE_LIMIT
 from ..closed_loop import Response, loop_samples
 # the package's one box-QP solver (shared with the two-link engine) and its soft-constrained sibling
 from ..qp import DEPENDENT as _DEPENDENT, MAXITER as _MAXITER, NOT_PD as _NOT_PD, OK as _OK, _MAX_ITER
-from ..qp import box_qp, chol_solve, clip_start, soft_qp, soft_start, soft_workspace
+from ..qp import TIGHT_LAMBDA_TOL, box_qp, chol_solve, clip_start, soft_qp, soft_start, soft_workspace
 from ..mpc import CLARABEL_OPTIONS, MAX_HORIZON, MAX_WEIGHT, MPCSolverError
 from ..trajectories import Trajectory
 from .fast import _terms, workspace as _dyn_workspace
@@ -396,7 +396,7 @@ def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_war
         for i in range(N - n, N):
             xs[i] = warm[i]
         clip_start(xs, lo, hi, st)
-        status, it = box_qp(H, g, lo, hi, xs, st, max_iter, idx, rhs, L, y, bidx)
+        status, it = box_qp(H, g, lo, hi, xs, st, max_iter, idx, rhs, L, y, bidx, TIGHT_LAMBDA_TOL)
     else:
         for i in range(N):
             idx[i] = i
@@ -406,7 +406,7 @@ def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_war
         for i in range(N):
             xs[i] = y[i]
         if clip_start(xs, lo, hi, st):
-            status, it = box_qp(H, g, lo, hi, xs, st, max_iter, idx, rhs, L, y, bidx)
+            status, it = box_qp(H, g, lo, hi, xs, st, max_iter, idx, rhs, L, y, bidx, TIGHT_LAMBDA_TOL)
         else:
             status, it = _OK, 1
     for i in range(N):
