@@ -279,6 +279,28 @@ def _terms(dyn, grav, q, qd, M, C, g, ws):
 
 
 @numba.njit(cache=True)
+def cholesky_lower(L, n):
+    """In place: the Cholesky factor of the symmetric ``L[:n, :n]`` in its lower triangle (the upper one
+    is left as it was); False if a pivot is not positive (the matrix is not positive definite). The
+    robots' engines factor the mass matrix with it (:func:`_accelerations`,
+    :func:`tsompc.robots.mpc._discrete_model`)."""
+    for k in range(n):
+        d = L[k, k]
+        for j in range(k):
+            d -= L[k, j] * L[k, j]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        L[k, k] = d
+        for i in range(k + 1, n):
+            t = L[i, k]
+            for j in range(k):
+                t -= L[i, j] * L[k, j]
+            L[i, k] = t / d
+    return True
+
+
+@numba.njit(cache=True)
 def _accelerations(dyn, grav, q, qd, tau, out, ws):
     """``out`` (n,) <- ``M^-1 (tau - C qd - g)``; False if ``M`` is not positive definite."""
     S, V, Sd, I6, IC, F, X, a, f, L = ws
@@ -335,19 +357,8 @@ def _accelerations(dyn, grav, q, qd, tau, out, ws):
             L[m, k] = t
             L[k, m] = t
     # Cholesky L L^T = M in the lower triangle, then two triangular solves
-    for k in range(n):
-        d = L[k, k]
-        for j in range(k):
-            d -= L[k, j] * L[k, j]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        L[k, k] = d
-        for i in range(k + 1, n):
-            t = L[i, k]
-            for j in range(k):
-                t -= L[i, j] * L[k, j]
-            L[i, k] = t / d
+    if not cholesky_lower(L, n):
+        return False
     for i in range(n):
         t = out[i]
         for j in range(i):

@@ -82,7 +82,7 @@ from ..qp import DEPENDENT as _DEPENDENT, MAXITER as _MAXITER, NOT_PD as _NOT_PD
 from ..qp import TIGHT_LAMBDA_TOL, box_qp, chol_solve, clip_start, soft_qp, soft_start, soft_workspace
 from ..mpc import CLARABEL_OPTIONS, MAX_HORIZON, MAX_WEIGHT, MPCSolverError
 from ..trajectories import Trajectory
-from .fast import _terms, workspace as _dyn_workspace
+from .fast import _terms, cholesky_lower, workspace as _dyn_workspace
 from .model import Robot
 from .plant import RobotPlant, robot_dopri_zoh
 
@@ -242,19 +242,8 @@ def _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
     for i in range(n):
         for j in range(n):
             W[i, j] = M[i, j]
-    for k in range(n):
-        d = W[k, k]
-        for j in range(k):
-            d -= W[k, j] * W[k, j]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        W[k, k] = d
-        for i in range(k + 1, n):
-            t = W[i, k]
-            for j in range(k):
-                t -= W[i, j] * W[k, j]
-            W[i, k] = t / d
+    if not cholesky_lower(W, n):
+        return False
     for c in range(n):
         for i in range(n):
             t = 1.0 if i == c else 0.0
