@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["positive_scalar", "nonnegative_scalar", "scalar_in", "finite_array", "as_batch", "positive_int",
-           "check_samples", "sample_time", "bounded_positive", "flag", "one_of", "MAX_SAMPLES", "TS_RANGE"]
+__all__ = ["kernel_rows", "positive_scalar", "nonnegative_scalar", "scalar_in", "finite_array", "as_batch",
+           "positive_int", "check_samples", "sample_time", "bounded_positive", "flag", "one_of", "MAX_SAMPLES", "TS_RANGE"]
 
 #: Allowed sampling periods in s: from 1 us (below it the MPC's input matrix ``B_d ~ Ts`` and
 #: its Hessian underflow to singular) to 10 s (far slower than the arm's dynamics).
@@ -160,3 +160,11 @@ def as_batch(name: str, value, width: int) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[1] != width:
         raise ValueError(f"{name} has the wrong shape; expected ({width},) or (n, {width}), got {np.shape(value)}")
     return np.ascontiguousarray(arr)
+
+
+def kernel_rows(value, shape) -> np.ndarray:
+    """``value`` broadcast to ``shape`` as a new writeable C-contiguous float array, for the compiled
+    kernels. Not ``np.ascontiguousarray(np.broadcast_to(...))``: that returns the read-only broadcast
+    view itself when no copy is needed (one agent), and numba compiles a kernel once more for every
+    read-only flag it meets (every engine twice, before this helper)."""
+    return np.array(np.broadcast_to(value, shape), dtype=float, order="C")

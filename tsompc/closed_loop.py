@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_batch, check_samples, positive_scalar
+from ._validation import as_batch, check_samples, kernel_rows, positive_scalar
 from .plant import Plant
 from .trajectories import Trajectory
 
@@ -320,7 +320,7 @@ def simulate(controller, plant: Plant, reference: Trajectory, duration: float = 
     K = loop_samples(duration, Ts, P, H)
     R, Acc = reference.sample(Ts, K + H + 1)
     x = np.zeros((P, nx)) if x0 is None else as_batch("x0", x0, nx)
-    x = np.array(np.broadcast_to(x, (P, nx)), dtype=float, order="C")
+    x = kernel_rows(x, (P, nx))
 
     X = np.empty((P, K + 1, nx))
     U = np.zeros((P, K, nj))

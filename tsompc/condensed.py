@@ -58,7 +58,7 @@ from typing import Sequence
 import numba
 import numpy as np
 
-from ._validation import as_batch, finite_array, positive_int, positive_scalar
+from ._validation import as_batch, finite_array, kernel_rows, positive_int, positive_scalar
 from .arm import TwoLinkArm, dynamics_terms
 from .closed_loop import Response, loop_samples
 from .closed_loop import simulate as _reference_loop
@@ -546,7 +546,7 @@ class CondensedMPC:
         K = loop_samples(duration, Ts, P, self.preview)
         Rref, _ = reference.sample(Ts, K + self.preview + 1)
         x = np.zeros((P, 4)) if x0 is None else as_batch("x0", x0, 4)
-        x = np.array(np.broadcast_to(x, (P, 4)), dtype=float, order="C")
+        x = kernel_rows(x, (P, 4))
         pparams = np.ascontiguousarray(np.array([a.params for a in plant.arms]))
         X = np.empty((P, K + 1, 4))
         U = np.zeros((P, K, 2))

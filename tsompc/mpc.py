@@ -41,7 +41,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import bounded_positive, finite_array, positive_int, sample_time
+from ._validation import bounded_positive, finite_array, kernel_rows, positive_int, sample_time
 from .arm import TORQUE_LIMIT, TwoLinkArm
 from .lpv import DISCRETIZATIONS, discretize, lpv_matrices
 
@@ -167,8 +167,8 @@ def mpc_design(Q, R, arm, horizon: int, Ts: float, u_max: float, discretization:
     if len(sizes) > 1:
         raise ValueError(f"Q, R and arm disagree on the number of agents: {sorted(sizes)}")
     P = sizes.pop() if sizes else 1
-    Q = np.array(np.broadcast_to(Q.reshape(-1, 4), (P, 4)), order="C")
-    R = np.array(np.broadcast_to(R.reshape(-1, 2), (P, 2)), order="C")
+    Q = kernel_rows(Q.reshape(-1, 4), (P, 4))
+    R = kernel_rows(R.reshape(-1, 2), (P, 2))
     horizon = positive_int("horizon", horizon)
     if horizon > MAX_HORIZON:
         raise ValueError(f"horizon must be an integer in [1, {MAX_HORIZON}] (MAX_HORIZON); got {horizon}")

@@ -27,7 +27,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
-from ._validation import as_batch, positive_int, positive_scalar, sample_time
+from ._validation import as_batch, kernel_rows, positive_int, positive_scalar, sample_time
 from .arm import TwoLinkArm, accelerations, check_torques
 
 __all__ = ["Plant", "zoh_dopri", "dopri_zoh", "euler_zoh", "INTEGRATORS"]
@@ -247,7 +247,7 @@ class Plant:
             if ub.shape[0] != 1:
                 raise ValueError(f"u must hold one torque row or one per state; got {ub.shape[0]} rows "
                                  f"for {xb.shape[0]} states")
-            ub = np.array(np.broadcast_to(ub, xb.shape[:1] + (2,)), order="C")
+            ub = kernel_rows(ub, xb.shape[:1] + (2,))
         if self._params.shape[0] not in (1, xb.shape[0]):
             raise ValueError(f"this plant holds {self._params.shape[0]} arms; got {xb.shape[0]} states")
         out = np.empty_like(xb)

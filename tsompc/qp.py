@@ -65,7 +65,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._validation import finite_array, positive_int, positive_scalar
+from ._validation import finite_array, kernel_rows, positive_int, positive_scalar
 
 __all__ = ["box_qp", "start_from", "soft_qp", "solve_box_qp", "solve_soft_qp", "SoftQPResult", "STATUS",
            "OK", "MAXITER", "NOT_PD", "DEPENDENT"]
@@ -691,8 +691,8 @@ def _check_qp(H, g, lo, hi):
     if asym > _SYMMETRY_RTOL * scale:
         raise ValueError(f"H must be symmetric: max |H - H^T| <= {_SYMMETRY_RTOL:g} max |H|; "
                          f"got max |H - H^T| = {asym:.3g} with max |H| = {scale:.3g}")
-    lo = np.array(np.broadcast_to(finite_array("lo", lo), (n,)), dtype=float, order="C")
-    hi = np.array(np.broadcast_to(finite_array("hi", hi), (n,)), dtype=float, order="C")
+    lo = kernel_rows(finite_array("lo", lo), (n,))
+    hi = kernel_rows(finite_array("hi", hi), (n,))
     if np.any(lo >= hi):
         raise ValueError(f"lo must lie below hi in every entry; got lo = {lo.tolist()}, hi = {hi.tolist()}")
     return H, g, lo, hi
@@ -772,7 +772,7 @@ def solve_soft_qp(H, g, lo, hi, A, b, rho, x0=None, active=None, max_iter: int =
     b = np.ascontiguousarray(finite_array("b", b))
     if b.shape != (m,):
         raise ValueError(f"b must have shape ({m},); got {b.shape}")
-    rho = np.array(np.broadcast_to(finite_array("rho", rho), (m,)), dtype=float, order="C")
+    rho = kernel_rows(finite_array("rho", rho), (m,))
     if np.any(rho <= 0):
         raise ValueError(f"rho must be > 0 for every row; got min {rho.min() if m else 0.0}")
     max_iter = positive_int("max_iter", max_iter)

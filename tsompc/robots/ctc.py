@@ -22,6 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .._validation import kernel_rows
 from ..ctc import SATURATIONS, feedback_scale
 from .fast import _terms, workspace
 from .model import Robot
@@ -113,8 +114,8 @@ class RobotCTC:
         shape = (1, n) if shape == (n,) else shape
         self.robot = robot
         self.n_joints = n
-        self.kp = np.array(np.broadcast_to(kp, shape), order="C")
-        self.kd = np.array(np.broadcast_to(kd, shape), order="C")
+        self.kp = kernel_rows(kp, shape)
+        self.kd = kernel_rows(kd, shape)
         self.n_agents = shape[0]
         self.u_max = torque_limits(robot, u_max)
         self.gravity_compensation = bool(gravity_compensation)

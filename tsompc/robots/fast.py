@@ -42,7 +42,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .._validation import finite_array
+from .._validation import finite_array, kernel_rows
 
 __all__ = ["chain_parameters", "terms", "accelerations", "N_PARAMS"]
 
@@ -394,7 +394,7 @@ def _stack(robot, **arrays):
     n = robot.dof
     checked = [finite_array(k, v, (n,)) for k, v in arrays.items()]
     lead = np.broadcast_shapes(*(a.shape[:-1] for a in checked))
-    flat = [np.array(np.broadcast_to(a, lead + (n,)).reshape(-1, n), order="C") for a in checked]
+    flat = [kernel_rows(a, lead + (n,)).reshape(-1, n) for a in checked]
     return lead, flat
 
 

@@ -74,7 +74,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .._validation import finite_array, positive_int, positive_scalar, sample_time
+from .._validation import finite_array, kernel_rows, positive_int, positive_scalar, sample_time
 from ..arm import TORQUE_LIMIT
 from ..closed_loop import Response, loop_samples
 # the package's one box-QP solver (shared with the two-link engine) and its soft-constrained sibling
@@ -131,8 +131,8 @@ def robot_mpc_design(robot, Q, R, horizon, Ts, u_max, gravity):
     if len(sizes) > 1:
         raise ValueError(f"Q and R disagree on the number of agents: {sorted(sizes)}")
     P = sizes.pop() if sizes else 1
-    Q = np.array(np.broadcast_to(Q.reshape(-1, 2 * n), (P, 2 * n)), order="C")
-    R = np.array(np.broadcast_to(R.reshape(-1, n), (P, n)), order="C")
+    Q = kernel_rows(Q.reshape(-1, 2 * n), (P, 2 * n))
+    R = kernel_rows(R.reshape(-1, n), (P, n))
     horizon = positive_int("horizon", horizon)
     if horizon > MAX_HORIZON:
         raise ValueError(f"horizon must be an integer in [1, {MAX_HORIZON}] (MAX_HORIZON); got {horizon}")
@@ -863,7 +863,7 @@ class RobotMPC:
         if Rref.shape[1] != 2 * n:
             raise ValueError(f"reference has {Rref.shape[1]} state columns; expected {2 * n}")
         x = self.robot.x0 if x0 is None else x0
-        x = np.array(np.broadcast_to(finite_array("x0", x, (2 * n,)), (P, 2 * n)), dtype=float, order="C")
+        x = kernel_rows(finite_array("x0", x, (2 * n,)), (P, 2 * n))
         X = np.empty((P, K + 1, 2 * n))
         U = np.zeros((P, K, n))
         diverged_at = np.full(P, -1)

@@ -22,7 +22,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
-from .._validation import as_batch, positive_int, positive_scalar, sample_time
+from .._validation import as_batch, kernel_rows, positive_int, positive_scalar, sample_time
 from ..plant import state_derivative, zoh_dopri
 from .fast import _accelerations, workspace
 from .model import Robot
@@ -120,7 +120,7 @@ class RobotPlant:
             if ub.shape[0] != 1:
                 raise ValueError(f"u must hold one torque row or one per state; got {ub.shape[0]} rows "
                                  f"for {xb.shape[0]} states")
-            ub = np.array(np.broadcast_to(ub, (xb.shape[0], n)), order="C")
+            ub = kernel_rows(ub, (xb.shape[0], n))
         out = np.empty_like(xb)
         self._check_rows(xb.shape[0])
         self.n_substeps += robot_dopri_zoh(self._dyn, self._grav, xb, ub, self.Ts, self.rtol, self.atol,
