@@ -22,7 +22,7 @@ today's engine of the paper) against :class:`tsompc.robots.RobotMPC` on ``two_li
 same design, same closed loop, one design and a population of 30: ``general / specialised``.
 
 Then the MPC that knows the robot's limits (``--limits``, on by default): the study's variant
-``limits`` (:func:`tsompc.robots.study._mpc_limits`: the velocity limits x 0.97 and the position
+``limits`` (:func:`tsompc.robots.study._mpc_limits`: the velocity limits x :func:`~tsompc.robots.study.mpc_rate_margin` and the position
 limits where they can bind as softened state constraints, :mod:`tsompc.qp`) on the robots of the
 study (``--limit-robots``, default the UR5-3 and UR5-6 with plausible inertias and the Panda), the
 step of the study, ``Q = (1, Qd = 1e-3)``, ``R = 1e-8``: per closed-loop step the compiled engine
@@ -156,7 +156,7 @@ def limits(names, duration, cvxpy_steps, repeats):
         rob = robot_by_name(name)
         n, plant, ref = rob.dof, RobotPlant(rob), robot_step(rob)
         Q, R = np.r_[np.ones(n), np.full(n, 1e-3)], np.full(n, 1e-8)
-        lim = _mpc_limits(rob, "limits")
+        lim = _mpc_limits(name, rob, "limits")
         K = int(round(duration / TS))
         eng, box = RobotMPC(rob, Q, R, **lim), RobotMPC(rob, Q, R)
         eng.simulate(plant, ref, duration=0.05)

@@ -239,3 +239,24 @@ def test_the_robot_study_gives_the_same_files_on_another_engine(tmp_path):
     S.run_robots(tmp_path / "threads", jobs=2, backend="threading", **kw)
     for name in (S.ROBOTS_FILE, S.PAYLOAD_FILE):
         assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "threads" / name).read_bytes(), name
+
+
+def test_the_limit_aware_mpcs_rate_margin_covers_its_one_step_error_on_each_robot():
+    # the margin of the QP's rate rows must cover the plant's excess over the one-step prediction at the
+    # limit: 0.97 does on the UR5s, not on the Panda (measured: 6.3 %), whose margin is therefore 0.93
+    excess = {}
+    for robot in ("ur5-3-cyl", "ur5-6-cyl", "panda"):
+        n = S.model(robot).dof
+        X = np.array([[1e-3, *[1e-10] * n], [1e-2, *[1e-8] * n], [1e-3, *[1e-14] * n]])
+        excess[robot] = S.rate_prediction_excess(robot, X)
+        margin = S.mpc_rate_margin(robot)
+        assert 0 < excess[robot] < 1 - margin, (robot, excess[robot], margin)
+        resp = S.step_response(robot, "mpc", X, variant="limits")
+        assert np.all(S.within_limits(resp, robot)), robot
+        ctrl = S.controller(robot, "mpc", X[:1], variant="limits")
+        np.testing.assert_allclose(ctrl.rate_limits, margin * S.model(robot).qd_max, rtol=1e-15)
+    assert S.mpc_rate_margin("ur5-6-cyl") == S.RATE_MARGIN == 0.97
+    assert excess["panda"] > 1 - S.RATE_MARGIN > max(excess["ur5-3-cyl"], excess["ur5-6-cyl"])
+    assert S.mpc_rate_margin("panda") == 0.93
+    with pytest.raises(ValueError, match="robot must be one of"):
+        S.mpc_rate_margin("ur10")

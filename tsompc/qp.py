@@ -39,23 +39,31 @@ their penalty ``rho_k`` (violated at the solution) -- either the hard problem is
 ``rho`` was too small for it; ``tests/test_qp.py`` checks both directions against DAQP on the hard
 problem.
 
-The method is the primal active-set method above applied to the soft problem.  Each softened row
-is in one of three states: satisfied (``a_k^T x < b_k``; no term), *active* (in the working set,
-``a_k^T x = b_k``, multiplier to be found) or violated (``a_k^T x > b_k``; its term ``rho_k a_k``
-joins the gradient).  An iteration solves the equality-constrained subproblem on the working set
-(free variables by Cholesky, active rows by the Schur complement ``A_W H_FF^-1 A_W^T``), steps
-towards its minimiser until a free variable meets a bound or a row not in the working set changes
-sign (a breakpoint of the piecewise-quadratic objective; it joins the working set), and, at a
-minimiser of the subproblem, releases the bound whose multiplier has the wrong sign or the row
-whose multiplier lies outside ``[0, rho_k]`` (below: it becomes satisfied; above: violated).  A
-blocking row is linearly independent of the working set (the step keeps the working set's rows
-constant but changes the blocking one), so the Schur complement stays positive definite; every
-step of positive length strictly lowers the objective.  The start is the clipped unconstrained
-minimiser, or a warm start: a guessed working set (the previous solve's, shifted one sample) whose
-subproblem's minimiser is used when it lies in the box and its Schur complement is positive
-definite, else the clipped guess with bounds only.
+The method is a primal active-set method for the soft problem, in the range space of ``H``: the
+bounds are constraints like the rows (``x_i <= hi_i`` with normal ``e_i``, ``-x_i <= -lo_i`` with
+``-e_i``).  Each softened row is in one of three states: satisfied (``a_k^T x < b_k``; no term),
+*active* (in the working set, ``a_k^T x = b_k``, multiplier to be found) or violated
+(``a_k^T x > b_k``; its term ``rho_k a_k`` joins the gradient ``c``).  ``H = U^T U`` is factored once
+per problem; every constraint of the working set has its vector ``v = U^-T c_j``, and the Schur
+complement ``S = V_W V_W^T`` its Cholesky factor, which gains a column when a constraint joins and
+loses one (Givens rotations) when one leaves, so that an iteration costs ``O(n^2)``, not a
+refactorisation.  The subproblem's multipliers solve ``S nu = V_W t0 - d_W`` and its minimiser is
+``U^-1 (t0 - V_W^T nu)``, ``t0 = U^-T (-c)`` (updated by ``rho_k v_k`` when a row changes between
+violated and not).  An iteration steps towards that minimiser until a free variable meets a bound or a
+row not in the working set changes sign (a breakpoint of the piecewise-quadratic objective; it joins
+the working set) and, at a minimiser of the subproblem, releases the bound whose multiplier is
+negative or the row whose multiplier lies outside ``[0, rho_k]`` (below: it becomes satisfied; above:
+violated).  A blocking constraint is linearly independent of the working set (the step keeps the
+working set's constraints and changes the blocking one), so ``S`` stays positive definite (a new
+pivot below ``1e-12`` of its diagonal entry is reported as dependence); every step of positive length
+strictly lowers the objective.  The start is the clipped unconstrained minimiser, or a warm start: a
+guessed working set (the previous solve's, shifted one sample) whose subproblem's minimiser is used
+when it lies in the box and its rows are independent, else the clipped guess with bounds only.
+(Until issue 22 the subproblem was solved on the free variables, refactoring ``H_FF`` at every change
+of the bounds and rebuilding ``S``; on the Panda's QPs, whose working sets hold some 60 rows, that cost
+2.8 times as much per closed-loop step, along the same iterates.)
 
-Statuses: 0 optimal, 1 iteration cap, 2 Hessian (on the free variables) not positive definite,
+Statuses: 0 optimal, 1 iteration cap, 2 Hessian not positive definite (the box solver: on the free variables),
 3 working set not linearly independent to working precision (a degenerate problem the method did
 not resolve; reported, never returned as optimal).
 """
@@ -283,124 +291,235 @@ def box_qp(H, g, lo, hi, x, state, max_iter, idx, rhs, L, y, bidx, lam_rel=_LAMB
 @numba.njit(cache=True)
 def soft_workspace(n, m):
     """Work arrays of :func:`soft_qp` for ``n`` variables and ``m`` softened rows."""
-    return (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(m, np.int64), np.empty(n), np.empty(n),
-            np.empty(n), np.empty((n, n)), np.empty((m, n)), np.empty((m, m)), np.empty(m), np.empty(m),
-            np.empty(m), np.empty(m), np.empty(n), np.empty((m, n)), np.zeros(n, np.int8), np.zeros(1, np.int64),
-            np.zeros(m, np.bool_))
+    return (np.empty((n, n)), np.zeros(2, np.int64), np.empty(n, np.int64), np.empty((n, n)), np.empty((n, n)),
+            np.empty((m, n)), np.zeros(m, np.bool_), np.zeros(m, np.bool_), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(n), np.empty(n))
+
+
+# The working set of the soft solver is a list of constraint codes: j < n the upper bound x_j <= hi_j,
+# n <= j < 2n the lower bound -x_{j-n} <= -lo_{j-n}, j >= 2n the row a_{j-2n} x <= b_{j-2n}.  Each has its
+# vector v = U^-T c (c its normal, U^T U = H), and the Schur complement S = V_W V_W^T of the working set
+# its upper Cholesky factor R, updated as constraints join (one column) and leave (Givens rotations).
+@numba.njit(cache=True)
+def _forward(U, c, v, start):
+    """``v = U^-T c`` for the upper factor ``U``, ``c`` zero before ``start`` (right-looking: rows of U)."""
+    n = c.shape[0]
+    for a in range(start):
+        v[a] = 0.0
+    for a in range(start, n):
+        v[a] = c[a]
+    for k in range(start, n):
+        v[k] /= U[k, k]
+        t = v[k]
+        if t != 0.0:
+            for j in range(k + 1, n):
+                v[j] -= U[k, j] * t
 
 
 @numba.njit(cache=True)
-def _eqp(H, g, A, b, rho, x, state, cstate, ws):
-    """Minimiser of the working set's subproblem: writes it to ``xn`` (n,) and the multipliers of the
-    active rows to ``nu`` (in the order of ``widx``).  Returns (status, nf, nw)."""
-    idx, bidx, widx, c, rhs, y, L, Z, S, nu, res, Ap, tmp, xn, AW, fstate, fvalid, zvalid = ws
+def _backward(U, t, x):
+    """``x = U^-1 t``."""
+    n = t.shape[0]
+    for a in range(n - 1, -1, -1):
+        s = t[a]
+        for j in range(a + 1, n):
+            s -= U[a, j] * x[j]
+        x[a] = s / U[a, a]
+
+
+@numba.njit(cache=True)
+def _row_vector(U, A, k, Vr, vvalid):
+    """``U^-T a_k``, cached in ``Vr[k]`` for the current factor."""
+    if not vvalid[k]:
+        _forward(U, A[k], Vr[k], 0)
+        vvalid[k] = True
+    return Vr[k]
+
+
+@numba.njit(cache=True)
+def _append(ws, code, v):
+    """Add the constraint ``code`` with vector ``v`` to the working set; False (nothing added) if it
+    depends on the working set to working precision (the new pivot of R below 1e-12 of ``v.v``)."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    n = v.shape[0]
+    s = cnt[0]
+    vv = 0.0
+    for a in range(n):
+        vv += v[a] * v[a]
+    if s >= n or not vv > 0.0:
+        return False
+    for q in range(s):
+        t = 0.0
+        vq = Vw[q]
+        for a in range(n):
+            t += vq[a] * v[a]
+        z[q] = t
+    for q in range(s):                                # R^T z = V_W v
+        z[q] /= Rs[q, q]
+        t = z[q]
+        for j in range(q + 1, s):
+            z[j] -= Rs[q, j] * t
+    d = vv
+    for q in range(s):
+        d -= z[q] * z[q]
+    if not d > _SCHUR_TOL * vv:
+        return False
+    for q in range(s):
+        Rs[q, s] = z[q]
+    Rs[s, s] = np.sqrt(d)
+    for a in range(n):
+        Vw[s, a] = v[a]
+    wl[s] = code
+    cnt[0] = s + 1
+    return True
+
+
+@numba.njit(cache=True)
+def _remove(ws, q):
+    """Take the ``q``-th constraint out of the working set: its column leaves R, and Givens rotations
+    restore the triangle."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    s = cnt[0]
+    n = Vw.shape[1]
+    for j in range(q, s - 1):
+        for i in range(j + 2):
+            Rs[i, j] = Rs[i, j + 1]
+        wl[j] = wl[j + 1]
+        for a in range(n):
+            Vw[j, a] = Vw[j + 1, a]
+    for j in range(q, s - 1):                         # zero the subdiagonal R[j + 1, j]
+        a = Rs[j, j]
+        b = Rs[j + 1, j]
+        r = np.hypot(a, b)
+        cs = a / r
+        sn = b / r
+        Rs[j, j] = r
+        Rs[j + 1, j] = 0.0
+        for l in range(j + 1, s - 1):
+            u = Rs[j, l]
+            w = Rs[j + 1, l]
+            Rs[j, l] = cs * u + sn * w
+            Rs[j + 1, l] = -sn * u + cs * w
+    cnt[0] = s - 1
+
+
+@numba.njit(cache=True)
+def _constraint_vector(ws, A, code, n, out):
+    """``U^-T c`` of the constraint ``code`` into ``out``."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    if code >= 2 * n:
+        v = _row_vector(U, A, code - 2 * n, Vr, vvalid)
+        for a in range(n):
+            out[a] = v[a]
+        return
+    i = code if code < n else code - n
+    for a in range(n):
+        col[a] = 0.0
+    col[i] = 1.0 if code < n else -1.0
+    _forward(U, col, out, i)
+
+
+@numba.njit(cache=True)
+def _rhs_of(code, n, lo, hi, b):
+    if code < n:
+        return hi[code]
+    if code < 2 * n:
+        return -lo[code - n]
+    return b[code - 2 * n]
+
+
+@numba.njit(cache=True)
+def _subproblem(ws, lo, hi, b, state, n):
+    """Minimiser ``xn`` of the working set's subproblem and the working set's multipliers ``nu``:
+    ``S nu = V_W t0 - d_W``, ``xn = U^-1 (t0 - V_W^T nu)``; the bounds of the working set exactly."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    s = cnt[0]
+    for q in range(s):
+        t = 0.0
+        vq = Vw[q]
+        for a in range(n):
+            t += vq[a] * t0[a]
+        nu[q] = t - _rhs_of(wl[q], n, lo, hi, b)
+    for q in range(s):                                # R^T z = rhs
+        nu[q] /= Rs[q, q]
+        t = nu[q]
+        for j in range(q + 1, s):
+            nu[j] -= Rs[q, j] * t
+    for q in range(s - 1, -1, -1):                    # R nu = z
+        t = nu[q]
+        for j in range(q + 1, s):
+            t -= Rs[q, j] * nu[j]
+        nu[q] = t / Rs[q, q]
+    for a in range(n):
+        tmp[a] = t0[a]
+    for q in range(s):
+        t = nu[q]
+        vq = Vw[q]
+        for a in range(n):
+            tmp[a] -= t * vq[a]
+    _backward(U, tmp, xn)
+    for i in range(n):
+        if state[i] > 0:
+            xn[i] = hi[i]
+        elif state[i] < 0:
+            xn[i] = lo[i]
+
+
+@numba.njit(cache=True)
+def _sync(ws, A, rho, cstate, n):
+    """Keep ``t0 = U^-T (-c)``, ``c = g + sum_{violated} rho_k a_k``, in step with the rows' states."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    for k in range(cstate.shape[0]):
+        viol = cstate[k] == _VIOLATED
+        if viol != cin[k]:
+            v = _row_vector(U, A, k, Vr, vvalid)
+            r = rho[k] if viol else -rho[k]
+            for a in range(n):
+                t0[a] -= r * v[a]
+            cin[k] = viol
+
+
+@numba.njit(cache=True)
+def _new_problem(ws, H, g, m):
+    """Factor ``H = U^T U`` (False if not positive definite) and set ``t0 = U^-T (-g)``, no row in ``c``."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
     n = g.shape[0]
-    m = b.shape[0]
-    for i in range(n):
-        c[i] = g[i]
-    nw = 0
+    for a in range(n):
+        wl[a] = a
+    if not factor(H, wl, n, U):
+        cnt[1] = 0
+        return False
+    cnt[1] = 1
     for k in range(m):
-        if cstate[k] == _VIOLATED:
-            r = rho[k]
-            for i in range(n):
-                c[i] += r * A[k, i]
-        elif cstate[k] == _ACTIVE:
-            widx[nw] = k
-            nw += 1
-    nf = 0
-    nb = 0
+        vvalid[k] = False
+        cin[k] = False
+    for a in range(n):
+        c[a] = -g[a]
+    _forward(U, c, t0, 0)
+    cnt[0] = 0
+    return True
+
+
+@numba.njit(cache=True)
+def _build(ws, A, b, x, state, cstate, n):
+    """The working set of ``state`` (bounds) and the active rows of ``cstate``; a row that depends on
+    the rest leaves it (classified at ``x`` by its sign)."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    cnt[0] = 0
     for i in range(n):
-        if state[i] == 0:
-            idx[nf] = i
-            nf += 1
-        else:
-            bidx[nb] = i
-            nb += 1
-    for i in range(n):
-        xn[i] = x[i]
-    if nf == 0:
-        return (DEPENDENT if nw > 0 else OK), nf, nw
-    if nw > nf:
-        return DEPENDENT, nf, nw
-    for a in range(nf):
-        i = idx[a]
-        s = c[i]
-        for q in range(nb):
-            s += H[i, bidx[q]] * x[bidx[q]]
-        rhs[a] = -s
-    # the factor of H_FF and the solves Z_k = H_FF^-1 a_k are kept while the free set does not change
-    same = fvalid[0] == 1
-    for i in range(n):
-        if (state[i] == 0) != (fstate[i] == 0):
-            same = False
-            break
-    if not same:
-        fvalid[0] = 0
-        if not factor(H, idx, nf, L):
-            return NOT_PD, nf, nw
-        fvalid[0] = 1
-        for i in range(n):
-            fstate[i] = state[i]
-        for k in range(m):
-            zvalid[k] = False
-    factor_solve(L, nf, rhs, y)                      # the minimiser on the free variables without rows
-    if nw > 0:
-        for w in range(nw):                          # the active rows on the free variables, contiguous
-            k = widx[w]
-            for a in range(nf):
-                AW[w, a] = A[k, idx[a]]
-            if not zvalid[k]:
-                factor_solve(L, nf, AW[w], Z[k])     # Z_k = H_FF^-1 a_k
-                zvalid[k] = True
-        for w in range(nw):
-            k = widx[w]
-            s = b[k]
-            for q in range(nb):
-                s -= A[k, bidx[q]] * x[bidx[q]]
-            t = 0.0
-            aw = AW[w]
-            for a in range(nf):
-                t += aw[a] * y[a]
-            tmp[w] = t - s                           # S nu = A_WF y - (b_W - A_WB x_B)
-            for v in range(w, nw):
-                zv = Z[widx[v]]
-                t = 0.0
-                for a in range(nf):
-                    t += aw[a] * zv[a]
-                S[w, v] = t
-        # Cholesky of the Schur complement (upper, in place)
-        for q in range(nw):
-            d = S[q, q]
-            scale = d
-            for j in range(q):
-                d -= S[j, q] * S[j, q]
-            if not d > _SCHUR_TOL * scale:
-                return DEPENDENT, nf, nw
-            d = np.sqrt(d)
-            S[q, q] = d
-            for j in range(q + 1, nw):
-                t = S[q, j]
-                for l in range(q):
-                    t -= S[l, q] * S[l, j]
-                S[q, j] = t / d
-        for q in range(nw):                          # S^T z = tmp
-            t = tmp[q]
-            for l in range(q):
-                t -= S[l, q] * nu[l]
-            nu[q] = t / S[q, q]
-        for q in range(nw - 1, -1, -1):              # S nu = z
-            t = nu[q]
-            for l in range(q + 1, nw):
-                t -= S[q, l] * nu[l]
-            nu[q] = t / S[q, q]
-        for w in range(nw):
-            zw = Z[widx[w]]
-            t = nu[w]
-            for a in range(nf):
-                y[a] -= zw[a] * t
-    for a in range(nf):
-        xn[idx[a]] = y[a]
-    return OK, nf, nw
+        if state[i] != 0:
+            code = i if state[i] > 0 else n + i
+            _constraint_vector(ws, A, code, n, rhs)
+            if not _append(ws, code, rhs):
+                state[i] = 0                         # x stays at the bound, now a free variable
+    dropped = False
+    for k in range(cstate.shape[0]):
+        if cstate[k] == _ACTIVE:
+            v = _row_vector(U, A, k, Vr, vvalid)
+            if not _append(ws, 2 * n + k, v):
+                cstate[k] = _SATISFIED
+                dropped = True
+    return dropped
 
 
 @numba.njit(cache=True)
@@ -418,19 +537,18 @@ def _classify(A, b, x, cstate, res):
 
 
 @numba.njit(cache=True)
-def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam, fresh=False):
+def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
     """The primal active-set method of the module docstring for the soft problem.
 
     On entry ``x`` lies in the box with ``state`` its bound states (:func:`clip_start`), and
     ``cstate`` (m,) marks the rows of the working set (1; they must hold with equality at ``x``, or
     be none); the other rows are classified at ``x``.  On exit ``x`` is the minimiser, ``cstate`` the
     rows' states (0 satisfied, 1 active, 2 violated) and ``lam`` (m,) their multipliers (``rho_k``
-    for a violated row, 0 for a satisfied one).  ``ws`` from :func:`soft_workspace`; ``fresh``: ``x`` is
-    the minimiser of the working set's subproblem, already solved in ``ws`` (:func:`soft_start`'s
-    return value 2), so that the first iteration goes straight to the multipliers.
+    for a violated row, 0 for a satisfied one).  ``ws`` must hold :func:`soft_start`'s factor of this
+    ``H`` and its working set (that of ``state`` and ``cstate``).
     Returns ``(status, iterations)``.
     """
-    idx, bidx, widx, c, rhs, y, L, Z, S, nu, res, Ap, tmp, xn, AW, fstate, fvalid, zvalid = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
     n = g.shape[0]
     m = b.shape[0]
     hmax = 0.0
@@ -441,51 +559,29 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam, fresh=
         gmax = max(gmax, abs(g[i]))
         bmax = max(bmax, abs(lo[i]), abs(hi[i]))
     lam_tol = TIGHT_LAMBDA_TOL * (gmax + hmax * bmax)
-    _classify(A, b, x, cstate, res)
     for k in range(m):
         lam[k] = 0.0
-    if not fresh:
-        fvalid[0] = 0
-    last = -1
-    restarts = 0
+    if cnt[1] != 1:
+        return NOT_PD, 0                             # soft_start did not factor H
+    _classify(A, b, x, cstate, res)
+    _sync(ws, A, rho, cstate, n)
     for it in range(max_iter):
-        if it == 0 and fresh:
-            status, nf, nw = OK, 0, 0
-            for i in range(n):
-                nf += state[i] == 0
-            for k in range(m):
-                nw += cstate[k] == _ACTIVE
-        else:
-            status, nf, nw = _eqp(H, g, A, b, rho, x, state, cstate, ws)
-        if status == DEPENDENT and last >= 0:
-            # rounding let a row join that depends on the working set: take it out again (classified
-            # by its sign) and solve the subproblem without it
-            cstate[last] = _SATISFIED
-            _classify(A, b, x, cstate, res)
-            last = -1
-            status, nf, nw = _eqp(H, g, A, b, rho, x, state, cstate, ws)
-        if status == DEPENDENT and restarts < 3:
-            # rows of the start that depend on the rest to working precision: every row leaves the
-            # working set (x stays in the box, so it is still a valid start)
-            restarts += 1
-            for k in range(m):
-                if cstate[k] == _ACTIVE:
-                    cstate[k] = _SATISFIED
-            _classify(A, b, x, cstate, res)
-            status, nf, nw = _eqp(H, g, A, b, rho, x, state, cstate, ws)
-        if status != OK:
-            return status, it + 1
-        last = -1
+        _subproblem(ws, lo, hi, b, state, n)
+        s = cnt[0]
         # step towards the subproblem's minimiser xn, blocked by a bound or a row changing sign
         alpha = 1.0
         block = -1
         kind = 0
         pmax = 0.0
-        for a in range(nf):
-            i = idx[a]
-            pmax = max(pmax, abs(xn[i] - x[i]))
-        for a in range(nf if pmax > _ZERO_STEP * bmax else 0):
-            i = idx[a]
+        nf = 0
+        for i in range(n):
+            if state[i] == 0:
+                pmax = max(pmax, abs(xn[i] - x[i]))
+                nf += 1
+        moving = pmax > _ZERO_STEP * bmax
+        for i in range(n if moving else 0):
+            if state[i] != 0:
+                continue
             p = xn[i] - x[i]
             if p > 0.0:
                 t = (hi[i] - x[i]) / p
@@ -497,131 +593,122 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam, fresh=
                 alpha = t
                 block = i
                 kind = 1 if p > 0.0 else -1
-        pmax = 0.0
-        for a in range(nf):
-            i = idx[a]
-            pmax = max(pmax, abs(xn[i] - x[i]))
         # the step's change of the working set's rows: zero but for rounding; a row whose change is not
         # well above it does not block (it lies, to working precision, in the span of the working set)
         drift = 0.0
-        for w in range(nw):
-            k = widx[w]
-            t = 0.0
-            for a in range(nf):
-                i = idx[a]
-                t += A[k, i] * (xn[i] - x[i])
-            drift = max(drift, abs(t))
-        for k in range(m if pmax > _ZERO_STEP * bmax else 0):
+        for q in range(s):
+            if wl[q] >= 2 * n:
+                k = wl[q] - 2 * n
+                t = 0.0
+                for i in range(n):
+                    t += A[k, i] * (xn[i] - x[i])
+                drift = max(drift, abs(t))
+        for k in range(m if moving else 0):
+            if cstate[k] == _ACTIVE:
+                continue
             t = 0.0
             ak = 0.0
-            for a in range(nf):
-                i = idx[a]
-                t += A[k, i] * (xn[i] - x[i])
-                ak = max(ak, abs(A[k, i]))
-            Ap[k] = t
-            # a row whose change along the step is at the rounding level of A_k p (it lies, to working
-            # precision, in the span of the working set) does not block: adding it would make the
-            # working set dependent
+            for i in range(n):
+                if state[i] == 0:
+                    t += A[k, i] * (xn[i] - x[i])
+                    ak = max(ak, abs(A[k, i]))
             if abs(t) <= _STEP_TOL * nf * ak * pmax or abs(t) <= _DRIFT_FACTOR * drift:
                 continue
             if cstate[k] == _SATISFIED and t > 0.0:
-                s = -res[k] / t
+                r = -res[k] / t
             elif cstate[k] == _VIOLATED and t < 0.0:
-                s = -res[k] / t
+                r = -res[k] / t
             else:
                 continue
-            if s < alpha:
-                alpha = max(s, 0.0)
+            if r < alpha:
+                alpha = max(r, 0.0)
                 block = k
                 kind = 2
         if block >= 0 and alpha < 1.0:
             # only the blocking bound or row joins the working set (a tie joining too could make it
             # dependent); a variable that reaches its bound by rounding is kept there, and blocks the
             # next step if that step leaves the box
-            for a in range(nf):
-                i = idx[a]
-                x[i] = min(hi[i], max(lo[i], x[i] + alpha * (xn[i] - x[i])))
+            for i in range(n):
+                if state[i] == 0:
+                    x[i] = min(hi[i], max(lo[i], x[i] + alpha * (xn[i] - x[i])))
             if kind == 2:
+                v = _row_vector(U, A, block, Vr, vvalid)
                 cstate[block] = _ACTIVE
-                last = block
+                if not _append(ws, 2 * n + block, v):
+                    cstate[block] = _SATISFIED           # depends on the working set: classified below
             else:
                 x[block] = hi[block] if kind > 0 else lo[block]
                 state[block] = kind
+                code = block if kind > 0 else n + block
+                _constraint_vector(ws, A, code, n, rhs)
+                if not _append(ws, code, rhs):
+                    return DEPENDENT, it + 1
             _classify(A, b, x, cstate, res)
+            _sync(ws, A, rho, cstate, n)
             continue
-        for a in range(nf):
-            i = idx[a]
-            x[i] = min(hi[i], max(lo[i], xn[i]))
+        for i in range(n):
+            if state[i] == 0:
+                x[i] = min(hi[i], max(lo[i], xn[i]))
         _classify(A, b, x, cstate, res)
-        # multipliers: the bounds' from the gradient of the Lagrangian, the rows' from the subproblem
+        _sync(ws, A, rho, cstate, n)
+        # multipliers of the working set (a bound's is its row's: c = +-e_i), scaled by max|c|
         worst = -lam_tol
         release = -1
-        rkind = 0
         for k in range(m):
             lam[k] = rho[k] if cstate[k] == _VIOLATED else 0.0
-        for w in range(nw):
-            k = widx[w]
-            lam[k] = nu[w]
+        for q in range(s):
+            code = wl[q]
+            if code < 2 * n:
+                if nu[q] < worst:
+                    worst = nu[q]
+                    release = q
+                continue
+            k = code - 2 * n
+            lam[k] = nu[q]
             ak = 0.0
             for i in range(n):
                 ak = max(ak, abs(A[k, i]))
-            tol = lam_tol / max(ak, 1e-300)
-            if nu[w] < -tol and nu[w] * ak < worst:
-                worst = nu[w] * ak
-                release = k
-                rkind = 2
-            elif nu[w] > rho[k] + tol and (rho[k] - nu[w]) * ak < worst:
-                worst = (rho[k] - nu[w]) * ak
-                release = k
-                rkind = 3
-        for i in range(n):
-            if state[i] == 0:
-                continue
-            s = c[i]
-            for j in range(n):
-                s += H[i, j] * x[j]
-            for w in range(nw):
-                s += A[widx[w], i] * nu[w]
-            mu = s if state[i] < 0 else -s
-            if mu < worst:
-                worst = mu
-                release = i
-                rkind = 1
+            if nu[q] * ak < worst:
+                worst = nu[q] * ak
+                release = q
+            elif (rho[k] - nu[q]) * ak < worst:
+                worst = (rho[k] - nu[q]) * ak
+                release = q
         if release < 0:
             return OK, it + 1
-        if rkind == 1:
-            state[release] = 0
-        elif rkind == 2:
-            cstate[release] = _SATISFIED
+        code = wl[release]
+        _remove(ws, release)
+        if code < n:
+            state[code] = 0
+        elif code < 2 * n:
+            state[code - n] = 0
         else:
-            cstate[release] = _VIOLATED
+            k = code - 2 * n
+            cstate[k] = _SATISFIED if nu[release] < 0.0 else _VIOLATED
+            _sync(ws, A, rho, cstate, n)
     return MAXITER, max_iter
 
 
 @numba.njit(cache=True)
 def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
-    """Start of :func:`soft_qp`.  Without a guess: the clipped unconstrained minimiser, no row in the
-    working set.  With one: ``cstate`` holds the guessed working set's rows (1) and ``guess`` a point;
-    the subproblem's minimiser on the guessed bounds and rows is the start if it lies in the box and
-    the rows are independent; the variables it takes out of the box are fixed at the bound they cross
-    and the subproblem solved again (at most 4 rounds); else the start is the clipped guess with
-    bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last subproblem's
-    minimiser (solved in ``ws``, every row outside the working set satisfied), else 1."""
-    idx, bidx, widx, c, rhs, y, L, Z, S, nu, res, Ap, tmp, xn, AW, fstate, fvalid, zvalid = ws
+    """Start of :func:`soft_qp`; factors ``H`` into ``ws``.  Without a guess: the clipped unconstrained
+    minimiser, no row in the working set.  With one: ``cstate`` holds the guessed working set's rows (1)
+    and ``guess`` a point; the subproblem's minimiser on the guessed bounds and rows is the start if it
+    lies in the box and the rows are independent; the variables it takes out of the box are fixed at the
+    bound they cross and the subproblem solved again (at most 4 rounds); else the start is the clipped
+    guess with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last
+    subproblem's minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
     n = g.shape[0]
     m = b.shape[0]
-    fvalid[0] = 0                                    # a new problem: no factor kept from the last one
+    if not _new_problem(ws, H, g, m):
+        return 0
     if not has_guess:
-        for i in range(n):
-            idx[i] = i
-            rhs[i] = -g[i]
-        if not chol_solve(H, idx, n, rhs, L, y):
-            return 0
-        for i in range(n):
-            x[i] = y[i]
+        _backward(U, t0, x)
         clip_start(x, lo, hi, state)
         for k in range(m):
             cstate[k] = _SATISFIED
+        _build(ws, A, b, x, state, cstate, n)
         return 1
     for i in range(n):
         x[i] = guess[i]
@@ -632,21 +719,18 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
             nguess += 1
         else:
             cstate[k] = _SATISFIED
-    if nguess == 0:
-        return 1
-    status = OK
-    for _ in range(_START_ROUNDS):
-        status, nf, nw = _eqp(H, g, A, b, rho, x, state, cstate, ws)
-        if status != OK:
-            break
+    # the guessed working set; a row that depends on the rest, or a bound that cannot join, ends the guess
+    ok = nguess > 0 and not _build(ws, A, b, x, state, cstate, n)
+    for _ in range(_START_ROUNDS if ok else 0):
+        _subproblem(ws, lo, hi, b, state, n)
         outside = 0
-        for a in range(nf):
-            i = idx[a]
-            if not (xn[i] > lo[i] and xn[i] < hi[i]):
+        for i in range(n):
+            if state[i] == 0 and not (xn[i] > lo[i] and xn[i] < hi[i]):
                 outside += 1
         if outside == 0:
-            for a in range(nf):
-                x[idx[a]] = xn[idx[a]]
+            for i in range(n):
+                if state[i] == 0:
+                    x[i] = xn[i]
             # the subproblem was solved with the rows outside the working set satisfied; where one is
             # violated at the new point, soft_qp solves it again with that row's penalty term
             _classify(A, b, x, cstate, res)
@@ -656,22 +740,34 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
             return 2
         # the variables the subproblem's minimiser takes out of the box join the working set at the
         # bound they cross, and the subproblem is solved again
-        for a in range(nf):
-            i = idx[a]
+        for i in range(n):
+            if state[i] != 0:
+                continue
             if not xn[i] < hi[i]:
                 x[i] = hi[i]
                 state[i] = 1
+                code = i
             elif not xn[i] > lo[i]:
                 x[i] = lo[i]
                 state[i] = -1
+                code = n + i
+            else:
+                continue
+            _constraint_vector(ws, A, code, n, rhs)
+            if not _append(ws, code, rhs):
+                ok = False
+                break
+        if not ok:
+            break
+    # no guess of rows, or none that worked: the clipped guess with its bounds
     for k in range(m):
         if cstate[k] == _ACTIVE:
             cstate[k] = _SATISFIED
     for i in range(n):
         x[i] = guess[i]
     clip_start(x, lo, hi, state)
-    fvalid[0] = 0
-    return 0 if status == NOT_PD else 1
+    _build(ws, A, b, x, state, cstate, n)
+    return 1
 
 
 # --------------------------------------------------------------------------------------
@@ -790,6 +886,6 @@ def solve_soft_qp(H, g, lo, hi, A, b, rho, x0=None, active=None, max_iter: int =
     start = soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws)
     if start == 0:
         return SoftQPResult(x, lam, cstate, NOT_PD, 0, np.nan)
-    status, it = soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam, start == 2)
+    status, it = soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam)
     obj = 0.5 * x @ H @ x + g @ x + float(rho @ np.maximum(A @ x - b, 0.0))
     return SoftQPResult(x, lam, cstate, status, it, obj)

@@ -481,7 +481,7 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
     start = soft_start(H, g, lo, hi, A, b, rho, guess, True, xs, st, cst, sws)
     if start == 0:
         return _NOT_PD, 0, 0
-    status, it = soft_qp(H, g, lo, hi, A, b, rho, xs, st, cst, max_iter, sws, lam, start == 2)
+    status, it = soft_qp(H, g, lo, hi, A, b, rho, xs, st, cst, max_iter, sws, lam)
     violated = 0
     for k in range(m):
         cprev[k] = cst[k]

@@ -81,20 +81,24 @@ from ..names import ALL_ROBOT_NAMES, ROBOT_NAMES, STUDY_CONTROLLERS, STUDY_OPTIM
 from ..protocol import demerit, measure
 from ..study import _choice
 
-__all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "PAYLOAD_FRACTIONS", "TRANSIENT",
+__all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "QP_MAX_ITER", "PAYLOAD_FRACTIONS", "TRANSIENT",
            "TRACK_DURATION", "MAX_JOINTS", "PHYSICAL_BOUNDS", "ROBOTS_FILE", "PAYLOAD_FILE", "FRONTS_FILE",
            "ROBOT_COLUMNS", "ROBOT_VARIANTS", "best_variant_runs", "PAYLOAD_COLUMNS", "FRONT_COLUMNS", "FRONT_OBJECTIVES", "robot_seed", "front_seed",
            "robot_box", "parameter_names", "stop_bounds", "within_limits", "penalised", "PENALTY", "QD_STOP", "QD_STOP_UNLIMITED", "designs", "controller", "step_response", "evaluate", "objective",
            "track", "payload_scan", "run_one", "run_robots", "load_robots", "load_payload", "box_position",
            "bounds_hit", "run_robot_front", "run_robot_fronts", "load_robot_fronts", "model", "summary",
            "chosen_bounds", "controller_effect", "payload_summary", "front_objectives", "RATE_ROBOTS", "RATE_QD",
-           "RATE_R", "RATE_MARGIN", "RATE_FILE", "RATE_COLUMNS", "rate_mpc", "rate_point", "load_rate",
+           "RATE_R", "RATE_MARGIN", "MPC_RATE_MARGIN", "mpc_rate_margin", "rate_prediction_excess", "RATE_FILE", "RATE_COLUMNS", "rate_mpc", "rate_point", "load_rate",
            "run_rate_sweep", "verdict_facts", "best_designs", "INERTIA_PAIRS", "inertia_shift"]
 
 #: Default optimizers of the robot study: TSO and two baselines of :data:`~tsompc.names.STUDY_OPTIMIZERS`.
 ROBOT_OPTIMIZERS = ("tso", "cmaes", "random")
 #: Length of the tuned step in s; sampling period in s; the MPC's horizon.
 DURATION, TS, HORIZON = 3.0, 0.01, 10
+#: The QP iteration cap of both MPC variants (the torque-only MPC's default; a solve that needs more fails
+#: and rejects its design, as a real-time controller would): the limit-aware engine's own default is
+#: 10 (m + n Hp), 3500 on the Panda.
+QP_MAX_ITER = 200
 #: Payloads of the robustness scan, as fractions of the robot's rated payload.
 PAYLOAD_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Length of the Fourier tracking run (one period of Eq 12, 4 pi s) and the transient it skips, in s.
@@ -140,18 +144,51 @@ _KEY = ["robot", "controller", "variant", "optimizer", "replicate"]
 #: (:class:`~tsompc.robots.ctc.LimitedCTC`: the CTC that knows the velocity limits); the MPC as is.
 ROBOT_VARIANTS = {"ctc": ("clip", "scale", "limited"), "mpc": ("hp10",)}
 # The MPC that knows the robot's limits (part B of issue 22): the compiled engine with the velocity limits
-# (RATE_MARGIN x qd_max, where the robot has them) and the position limits of the joints that cannot turn
+# (mpc_rate_margin(robot) x qd_max, where the robot has them) and the position limits of the joints that cannot turn
 # twice round (range below 4 pi: the Panda's, not the UR5's +-2 pi, which no task reaches) as softened state
 # constraints of its QP (tsompc.robots.RobotMPC rate_limits / position_limits); appended last so that the
 # seeds of the committed variants do not change.
 ROBOT_VARIANTS["mpc"] += ("limits",)
 
 
-def _mpc_limits(rb, variant) -> dict:
+#: The rate limits of the limit-aware MPC as a fraction of the velocity limits, where it differs from
+#: :data:`RATE_MARGIN` (0.97, the margin of the CTC's Ruckig reference too): the margin covers the LPV model's
+#: one-step error in the rates at the limit (:func:`rate_prediction_excess`: below 2 % on the UR5s, 6.3 % on
+#: the Panda, whose light wrist accelerates by up to 5 rad/s within one 10 ms sample, so that the model
+#: frozen at the sample's start misses the Coriolis terms' change); on the Panda 0.97 leaves every tuned
+#: design beyond a limit.
+MPC_RATE_MARGIN = {"panda": 0.93}
+
+
+def mpc_rate_margin(robot: str) -> float:
+    """The fraction of the velocity limits that the limit-aware MPC's QP keeps the predicted rates within."""
+    return MPC_RATE_MARGIN.get(_choice("robot", robot, ALL_ROBOT_NAMES), RATE_MARGIN)
+
+
+def rate_prediction_excess(robot: str, X, near: float = 0.9) -> float:
+    """How far the plant's joint rates exceed the limit-aware MPC's one-step prediction where the prediction
+    comes within ``near`` of a velocity limit, as a fraction of the limit (the largest over the step responses
+    of the MPC designs ``X``): the error that the margin of the QP's rate rows must cover."""
+    from .mpc import robot_model_matrices
+
+    rb = model(robot)
+    n = rb.dof
+    resp = step_response(robot, "mpc", X, variant="limits")
+    x, u = np.asarray(resp.x, float), np.asarray(resp.u, float)
+    keep = ~np.asarray(resp.stopped)
+    x, u = x[keep], u[keep]
+    Ad, Bd, w, _ = robot_model_matrices(rb, x[:, :-1])
+    pred = np.einsum("pkab,pkb->pka", Ad, x[:, :-1]) + np.einsum("pkab,pkb->pka", Bd, u) + w
+    qp, qa = np.abs(pred[:, :, n:]) / rb.qd_max, np.abs(x[:, 1:, n:]) / rb.qd_max
+    close = qp >= near
+    return float((qa - qp)[close].max()) if close.any() else 0.0
+
+
+def _mpc_limits(robot: str, rb, variant) -> dict:
     """The state limits of the MPC variant ``variant`` on the robot ``rb`` (none for ``hp10``)."""
     if variant != "limits":
         return {}
-    rates = RATE_MARGIN * rb.qd_max if np.all(np.isfinite(rb.qd_max)) else None
+    rates = mpc_rate_margin(robot) * rb.qd_max if np.all(np.isfinite(rb.qd_max)) else None
     finite = np.isfinite(rb.q_min) & np.isfinite(rb.q_max) & (rb.q_max - rb.q_min < 4 * np.pi * (1 - 1e-9))
     pos = (np.where(finite, rb.q_min, -np.inf), np.where(finite, rb.q_max, np.inf)) if finite.any() else None
     return {"rate_limits": rates, "position_limits": pos}
@@ -248,8 +285,8 @@ def controller(robot: str, kind: str, X, payload_model: float = 0.0, variant=Non
                          f"got {X.shape[1]}")
     if kind == "mpc":
         Q = np.hstack([np.ones((len(X), n)), np.repeat(X[:, :1], n, axis=1)])
-        return RobotMPC(rb, Q, X[:, 1:], horizon=HORIZON, Ts=TS, on_failure="nan",
-                        **_mpc_limits(rb, _robot_variant(kind, variant)))
+        return RobotMPC(rb, Q, X[:, 1:], horizon=HORIZON, Ts=TS, on_failure="nan", max_iter=QP_MAX_ITER,
+                        **_mpc_limits(robot, rb, _robot_variant(kind, variant)))
     variant = _robot_variant(kind, variant)
     if variant == "limited":
         from .ctc import LimitedCTC
