@@ -293,7 +293,8 @@ def soft_workspace(n, m):
     """Work arrays of :func:`soft_qp` for ``n`` variables and ``m`` softened rows."""
     return (np.empty((n, n)), np.zeros(2, np.int64), np.empty(n, np.int64), np.empty((n, n)), np.empty((n, n)),
             np.empty((m, n)), np.zeros(m, np.bool_), np.zeros(m, np.bool_), np.empty(n), np.empty(n), np.empty(n),
-            np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(n), np.empty(n))
+            np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(n), np.empty(n), np.empty(n), np.empty(m),
+            np.empty(m))
 
 
 # The working set of the soft solver is a list of constraint codes: j < n the upper bound x_j <= hi_j,
@@ -340,7 +341,7 @@ def _row_vector(U, A, k, Vr, vvalid):
 def _append(ws, code, v):
     """Add the constraint ``code`` with vector ``v`` to the working set; False (nothing added) if it
     depends on the working set to working precision (the new pivot of R below 1e-12 of ``v.v``)."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     n = v.shape[0]
     s = cnt[0]
     vv = 0.0
@@ -378,7 +379,7 @@ def _append(ws, code, v):
 def _remove(ws, q):
     """Take the ``q``-th constraint out of the working set: its column leaves R, and Givens rotations
     restore the triangle."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     s = cnt[0]
     n = Vw.shape[1]
     for j in range(q, s - 1):
@@ -406,7 +407,7 @@ def _remove(ws, q):
 @numba.njit(cache=True)
 def _constraint_vector(ws, A, code, n, out):
     """``U^-T c`` of the constraint ``code`` into ``out``."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     if code >= 2 * n:
         v = _row_vector(U, A, code - 2 * n, Vr, vvalid)
         for a in range(n):
@@ -432,7 +433,7 @@ def _rhs_of(code, n, lo, hi, b):
 def _subproblem(ws, lo, hi, b, state, n):
     """Minimiser ``xn`` of the working set's subproblem and the working set's multipliers ``nu``:
     ``S nu = V_W t0 - d_W``, ``xn = U^-1 (t0 - V_W^T nu)``; the bounds of the working set exactly."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     s = cnt[0]
     for q in range(s):
         t = 0.0
@@ -468,7 +469,7 @@ def _subproblem(ws, lo, hi, b, state, n):
 @numba.njit(cache=True)
 def _sync(ws, A, rho, cstate, n):
     """Keep ``t0 = U^-T (-c)``, ``c = g + sum_{violated} rho_k a_k``, in step with the rows' states."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     for k in range(cstate.shape[0]):
         viol = cstate[k] == _VIOLATED
         if viol != cin[k]:
@@ -480,9 +481,9 @@ def _sync(ws, A, rho, cstate, n):
 
 
 @numba.njit(cache=True)
-def _new_problem(ws, H, g, m):
+def _new_problem(ws, H, g, A, m):
     """Factor ``H = U^T U`` (False if not positive definite) and set ``t0 = U^-T (-g)``, no row in ``c``."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     n = g.shape[0]
     for a in range(n):
         wl[a] = a
@@ -493,6 +494,10 @@ def _new_problem(ws, H, g, m):
     for k in range(m):
         vvalid[k] = False
         cin[k] = False
+        t = 0.0
+        for a in range(n):
+            t = max(t, abs(A[k, a]))
+        amax[k] = t
     for a in range(n):
         c[a] = -g[a]
     _forward(U, c, t0, 0)
@@ -504,7 +509,7 @@ def _new_problem(ws, H, g, m):
 def _build(ws, A, b, x, state, cstate, n):
     """The working set of ``state`` (bounds) and the active rows of ``cstate``; a row that depends on
     the rest leaves it (classified at ``x`` by its sign)."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     cnt[0] = 0
     for i in range(n):
         if state[i] != 0:
@@ -523,17 +528,24 @@ def _build(ws, A, b, x, state, cstate, n):
 
 
 @numba.njit(cache=True)
+def _states(b, cstate, res):
+    """The state of every row not in the working set from its residual ``res_k = A_k x - b_k``: violated
+    beyond rounding (``res_k > 1e-10 (1 + |b_k|)``), else satisfied (a row at its limit to rounding blocks
+    the next step that would violate it)."""
+    for k in range(b.shape[0]):
+        if cstate[k] != _ACTIVE:
+            cstate[k] = _VIOLATED if res[k] > _FEAS_TOL * (1.0 + abs(b[k])) else _SATISFIED
+
+
+@numba.njit(cache=True)
 def _classify(A, b, x, cstate, res):
-    """Residuals ``res = A x - b`` and the state of every row not in the working set: violated beyond
-    rounding (``res_k > 1e-10 (1 + |b_k|)``), else satisfied (a row at its limit to rounding blocks the
-    next step that would violate it)."""
+    """Residuals ``res = A x - b``, and the rows' states from them (:func:`_states`)."""
     for k in range(b.shape[0]):
         t = -b[k]
         for i in range(x.shape[0]):
             t += A[k, i] * x[i]
         res[k] = t
-        if cstate[k] != _ACTIVE:
-            cstate[k] = _VIOLATED if t > _FEAS_TOL * (1.0 + abs(b[k])) else _SATISFIED
+    _states(b, cstate, res)
 
 
 @numba.njit(cache=True)
@@ -548,7 +560,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
     ``H`` and its working set (that of ``state`` and ``cstate``).
     Returns ``(status, iterations)``.
     """
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     n = g.shape[0]
     m = b.shape[0]
     hmax = 0.0
@@ -593,26 +605,25 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
                 alpha = t
                 block = i
                 kind = 1 if p > 0.0 else -1
-        # the step's change of the working set's rows: zero but for rounding; a row whose change is not
-        # well above it does not block (it lies, to working precision, in the span of the working set)
+        # the step's change of every row, A p (p = xn - x, zero on the bounds of the working set); that of the working
+        # set's rows is zero but for rounding, and a row whose change is not well above it does not block (it
+        # lies, to working precision, in the span of the working set)
+        for i in range(n):
+            step[i] = xn[i] - x[i] if state[i] == 0 else 0.0
+        for k in range(m if moving else 0):
+            t = 0.0
+            for i in range(n):
+                t += A[k, i] * step[i]
+            Ap[k] = t
         drift = 0.0
-        for q in range(s):
+        for q in range(s if moving else 0):
             if wl[q] >= 2 * n:
-                k = wl[q] - 2 * n
-                t = 0.0
-                for i in range(n):
-                    t += A[k, i] * (xn[i] - x[i])
-                drift = max(drift, abs(t))
+                drift = max(drift, abs(Ap[wl[q] - 2 * n]))
         for k in range(m if moving else 0):
             if cstate[k] == _ACTIVE:
                 continue
-            t = 0.0
-            ak = 0.0
-            for i in range(n):
-                if state[i] == 0:
-                    t += A[k, i] * (xn[i] - x[i])
-                    ak = max(ak, abs(A[k, i]))
-            if abs(t) <= _STEP_TOL * nf * ak * pmax or abs(t) <= _DRIFT_FACTOR * drift:
+            t = Ap[k]
+            if abs(t) <= _STEP_TOL * nf * amax[k] * pmax or abs(t) <= _DRIFT_FACTOR * drift:
                 continue
             if cstate[k] == _SATISFIED and t > 0.0:
                 r = -res[k] / t
@@ -627,10 +638,13 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         if block >= 0 and alpha < 1.0:
             # only the blocking bound or row joins the working set (a tie joining too could make it
             # dependent); a variable that reaches its bound by rounding is kept there, and blocks the
-            # next step if that step leaves the box
+            # next step if that step leaves the box.  The residuals move with the step (A x changes by
+            # alpha A p; recomputed at every full step)
             for i in range(n):
                 if state[i] == 0:
-                    x[i] = min(hi[i], max(lo[i], x[i] + alpha * (xn[i] - x[i])))
+                    x[i] = min(hi[i], max(lo[i], x[i] + alpha * step[i]))
+            for k in range(m):
+                res[k] += alpha * Ap[k]
             if kind == 2:
                 v = _row_vector(U, A, block, Vr, vvalid)
                 cstate[block] = _ACTIVE
@@ -643,7 +657,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
                 _constraint_vector(ws, A, code, n, rhs)
                 if not _append(ws, code, rhs):
                     return DEPENDENT, it + 1
-            _classify(A, b, x, cstate, res)
+            _states(b, cstate, res)
             _sync(ws, A, rho, cstate, n)
             continue
         for i in range(n):
@@ -698,10 +712,10 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
     bound they cross and the subproblem solved again (at most 4 rounds); else the start is the clipped
     guess with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last
     subproblem's minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
     n = g.shape[0]
     m = b.shape[0]
-    if not _new_problem(ws, H, g, m):
+    if not _new_problem(ws, H, g, A, m):
         return 0
     if not has_guess:
         _backward(U, t0, x)
