@@ -179,6 +179,28 @@ def test_run_robots_resumes_and_records_its_setting(tmp_path, monkeypatch):
         S.run_robots(tmp_path, **{**kw, "robots": ["ur5-3", "ur5-3"]})
 
 
+def test_a_study_of_the_arms_beyond_the_first_four_has_its_own_files_beside_the_first(tmp_path):
+    from tsompc import tables
+
+    kw = dict(optimizers=["random"], controllers=["ctc"], seeds=1, n_agents=4, n_iter=2)
+    S.run_robots(tmp_path, robots=["two-link-vertical"], **kw)
+    arms = S.run_robots(tmp_path, robots=["ur5-3-cyl"], variants=["limited"], **kw)
+    assert list(arms["robot"]) == ["ur5-3-cyl"] and list(arms["variant"]) == ["limited"]
+    first = tables.load(tmp_path / S.ROBOTS_FILE)
+    assert list(first["robot"]) == ["two-link-vertical"]             # untouched by the second study
+    pd.testing.assert_frame_equal(tables.load(tmp_path / S.ARMS_FILE), arms.reset_index(drop=True))
+    # the payload scan of the design found (none, if the 8 designs of this run found no feasible one)
+    assert len(tables.load(tmp_path / S.ARMS_PAYLOAD_FILE)) == len(S.PAYLOAD_FRACTIONS) * int(arms["success"].sum())
+    record = tables.provenance(tmp_path / S.ARMS_FILE)
+    assert set(record["vouches"]) == {S.ARMS_FILE, S.ARMS_PAYLOAD_FILE} and "panda" in record["boxes"]
+    assert record["files"] == [S.ARMS_FILE, S.ARMS_PAYLOAD_FILE]
+    # a damaged arms file is refused with its name
+    path = tmp_path / S.ARMS_FILE
+    path.write_text(path.read_text().replace("ur5-3-cyl", "ur5-3-cyX", 1))
+    with pytest.raises(ValueError, match="robots_arms.csv"):
+        tables.load(path)
+
+
 def test_a_tiny_robot_front_is_non_dominated_and_reproducible():
     front = S.run_robot_front("two-link-vertical", "mpc", 0, pop_size=8, n_gen=2)
     again = S.run_robot_front("two-link-vertical", "mpc", 0, pop_size=8, n_gen=2)

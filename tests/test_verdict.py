@@ -204,3 +204,43 @@ def test_a_lower_bound_is_rounded_down():
 
     assert _floor(1.69, 1) == "1.6" and _floor(1.7884, 1) == "1.7" and _floor(0.52, 2) == "0.52"
     assert _floor(0.3, 1) == "0.3"                        # 0.3 * 10 is 3.0000000000000004: not 2.9
+
+
+def _arms_row(robot, knows, mpc, ctc, better=3, worse=0, energy=1.5):
+    winner = "MPC" if mpc < ctc else "CTC"
+    from tsompc.robots.study import arms_grade
+
+    return {"robot": robot, "knows": knows, "mpc_fod": mpc, "ctc_fod": ctc, "mpc_optimizer": "tso",
+            "ctc_optimizer": "cmaes", "winner": winner, "grade": arms_grade(winner, better, worse),
+            "energy_ratio": energy, "margin": ctc / mpc}
+
+
+def test_the_arms_sentence_names_winner_grade_tuners_energy_and_the_missing_mechanism():
+    from tsompc.robots.study import mechanism_share
+
+    v = pd.DataFrame([_arms_row("ur5-3-cyl", "mpc", 0.1, 0.4), _arms_row("ur5-3-cyl", "both", 0.1, 0.2),
+                      _arms_row("panda", "mpc", 0.3, 0.2, better=0, worse=3),
+                      _arms_row("panda", "both", 0.3, 0.25, better=0, worse=2, energy=0.8),
+                      _arms_row("ur5-6-cyl", "mpc", 0.1, 0.3), _arms_row("ur5-6-cyl", "both", 0.2, 0.1, 0, 1)])
+    share = mechanism_share(v)
+    assert share.set_index("robot").loc["ur5-3-cyl", "share"] == pytest.approx(0.5)        # log 2 / log 4
+    assert np.isnan(share.set_index("robot").loc["panda", "share"])                         # the MPC alone lost
+    text = verdict.arms_sentence(v, share)
+    assert "on the UR5 with its wrist locked (3 joints) the MPC wins (strong; median FoD 0.100 (TSO-tuned) against " \
+           "0.200 (CMA-ES-tuned), the MPC at 1.50 times the CTC's energy; of the 4.0-fold margin" in text
+    assert "50 % was the CTC's missing mechanism" in text
+    assert "on the Franka Panda (7 joints) the CTC wins (moderate;" in text and "0.80 times" in text
+    assert "the MPC did not win even when it alone knew the limits" in text
+    assert "the whole UR5 (6 joints) the CTC wins (weak;" in text and "all, and more, was the CTC's missing" in text
+    with pytest.raises(ValueError, match="both controllers"):
+        verdict.arms_sentence(v[v["knows"] == "mpc"], share)
+
+
+def test_the_arms_grade_follows_its_rule():
+    from tsompc.robots.study import ARMS_RULE, arms_grade
+
+    assert [arms_grade("MPC", b, 0) for b in (3, 2, 1, 0)] == ["strong", "moderate", "weak", "weak"]
+    assert arms_grade("CTC", 3, 0) == "weak" and arms_grade("CTC", 0, 3) == "strong"
+    assert "two of the three" in ARMS_RULE
+    with pytest.raises(ValueError, match="winner must be MPC or CTC"):
+        arms_grade("tie", 0, 0)

@@ -37,7 +37,7 @@ from .prose import at_least, bound, fod, listing, minus as _minus, number, of_to
 from .readings import OS_TOLERANCE, READING_NAMES
 
 __all__ = ["DATA", "TORQUE_SWEEP", "VERDICTS", "CONFIDENCES", "GRADING_RULE", "Evidence", "grade", "criteria",
-           "euler_error_law_overshoot", "facts", "small_r", "sci", "claims_table", "beyond"]
+           "euler_error_law_overshoot", "facts", "small_r", "sci", "claims_table", "beyond", "arms_sentence", "ARM_WORDS"]
 
 #: The stored results the verdict is computed from.
 DATA = Path(__file__).resolve().parent.parent / "book" / "data"
@@ -229,6 +229,8 @@ def _facts(data: str) -> dict:
 
     f["robots"] = robot_study.verdict_facts(robot_study.load_robots(data / robot_study.ROBOTS_FILE),
                                             robot_study.load_rate(data / robot_study.RATE_FILE))
+    arms = robot_study.arms_verdict(robot_study.load_robots(data / robot_study.ARMS_FILE))
+    f["arms"] = {"verdict": arms, "share": robot_study.mechanism_share(arms)}
     nmpc = _read(data, "nmpc_step.csv")
     ipopt = nmpc[(nmpc["plant"] == "accurate") & (nmpc["task"] == "step") & (nmpc["controller"] == "NMPC (ipopt)")]
     f["nmpc_ratio"] = float(ipopt["ratio_to_condensed"].iloc[0])
@@ -438,6 +440,43 @@ def claims_table(data=DATA) -> pd.DataFrame:
     return table
 
 
+#: The arms of the issue-22 study, for prose.
+ARM_WORDS = {"ur5-3-cyl": "the UR5 with its wrist locked (3 joints)", "ur5-6-cyl": "the whole UR5 (6 joints)",
+             "panda": "the Franka Panda (7 joints)"}
+_TUNER = {"tso": "TSO", "cmaes": "CMA-ES", "random": "random search"}
+
+
+def arms_sentence(verdict: pd.DataFrame, share: pd.DataFrame) -> str:
+    """The robot chapter's verdict on the arms at equal knowledge of the limits, one clause per arm, from
+    :func:`tsompc.robots.study.arms_verdict` and :func:`~tsompc.robots.study.mechanism_share`: the winner by the
+    best cells with its grade, both medians with their tuners, the energy ratio, and the share of the margin of the
+    MPC that alone knew the limits that was the CTC's missing mechanism."""
+    both = verdict[verdict["knows"] == "both"].set_index("robot")
+    if both.empty:
+        raise ValueError("verdict must hold a robot compared with both controllers knowing the limits")
+    sh = share.set_index("robot") if len(share) else share
+    clauses = []
+    for r, v in both.iterrows():
+        w = v["winner"].lower()
+        lose = "ctc" if w == "mpc" else "mpc"
+        med = lambda c: (_g3(v[f"{c}_fod"]) if np.isfinite(v[f"{c}_fod"]) else "no feasible design in the median run")
+        text = (f"on {ARM_WORDS.get(r, r)} the {w.upper()} wins ({v['grade']}; median FoD {med(w)} "
+                f"({_TUNER[v[f'{w}_optimizer']]}-tuned) against {med(lose)} ({_TUNER[v[f'{lose}_optimizer']]}-tuned), "
+                f"the MPC at {v['energy_ratio']:.2f} times the CTC's energy")
+        if r in getattr(sh, "index", ()) and np.isfinite(sh.loc[r, "share"]):
+            m, q = sh.loc[r, "margin_mpc"], sh.loc[r, "share"]
+            text += (f"; of the {m:.1f}-fold margin of the MPC that alone knew the limits, "
+                     + ("all, and more, was the CTC's missing mechanism" if q > 1 else
+                        f"{100 * q:.0f} % was the CTC's missing mechanism"))
+        elif r in getattr(sh, "index", ()):
+            text += "; the MPC did not win even when it alone knew the limits"
+        clauses.append(text + ")")
+    return ("With both controllers knowing the velocity and position limits that bind (the MPC in its QP, the CTC "
+            "through a reference shaped to them), at each arm's own limits, on a step that keeps every link 0.05 m "
+            "above the mount, each family tuned by TSO, CMA-ES and random search from 10 seeds: "
+            + "; ".join(clauses) + ".")
+
+
 def fair_summary(fair: dict) -> str:
     """The fair chapter's answer in two clauses for the front page, from :func:`tsompc.authority.answer_facts`
     (the chapter itself states it in full, :func:`tsompc.authority.answer_sentence`)."""
@@ -474,7 +513,8 @@ def beyond(data=DATA) -> dict:
             f"({', '.join(o.upper() for o in f['factorial_paper_box_better'])}) and worse with {pb['mpc_worse']}; "
             f"searched on a log scale it is better with {lb['mpc_better']} of {lb['n']}: the box, not TSO, decides."),
         "chapter-fair": "Is the MPC better at the same actuator, in boxes that bind neither? " + fair_summary(f["fair"]),
-        "chapter-robots": robots_sentence(f["robots"]),
+        "chapter-robots": robots_sentence({r: v for r, v in f["robots"].items() if r.startswith("two-link")})
+        + " " + arms_sentence(f["arms"]["verdict"], f["arms"]["share"]),
         "chapter-nmpc": (
             f"What would the nonlinear MPC that §1 calls too costly cost? IPOPT takes {f['nmpc_ratio']:.0f} times "
             f"the compiled LPV-MPC's time per step (accurate plant, unit step, one benchmark run)."),

@@ -82,7 +82,9 @@ from ..protocol import demerit, measure
 from ..study import _choice
 
 __all__ = ["ROBOT_NAMES", "ROBOT_OPTIMIZERS", "DURATION", "TS", "HORIZON", "QP_MAX_ITER", "PAYLOAD_FRACTIONS", "TRANSIENT",
-           "TRACK_DURATION", "MAX_JOINTS", "PHYSICAL_BOUNDS", "ROBOTS_FILE", "PAYLOAD_FILE", "FRONTS_FILE",
+           "TRACK_DURATION", "MAX_JOINTS", "PHYSICAL_BOUNDS", "ROBOTS_FILE", "PAYLOAD_FILE", "ARM_ROBOTS", "KNOWLEDGE", "ARMS_RULE", "arms_grade", "arms_verdict",
+           "mechanism_share", "ARMS_FILE", "ARMS_PAYLOAD_FILE",
+           "ARMS_PROVENANCE", "FRONTS_FILE",
            "ROBOT_COLUMNS", "ROBOT_VARIANTS", "best_variant_runs", "PAYLOAD_COLUMNS", "FRONT_COLUMNS", "FRONT_OBJECTIVES", "robot_seed", "front_seed",
            "robot_box", "parameter_names", "stop_bounds", "within_limits", "penalised", "PENALTY", "QD_STOP", "QD_STOP_UNLIMITED", "designs", "controller", "step_response", "evaluate", "objective",
            "track", "payload_scan", "run_one", "run_robots", "load_robots", "load_payload", "box_position",
@@ -116,6 +118,19 @@ PENALTY = 100.0
 #: The measuring conventions of Eq 9 (those of the fair study).
 METRICS = FAIR_PROTOCOL
 ROBOTS_FILE, PAYLOAD_FILE, ROBOTS_PROVENANCE = "robots.csv", "robots_payload.csv", "robots_provenance.json"
+#: Files of a study that names robots beyond :data:`ROBOT_NAMES` (the arms of issue 22: the safe task, the
+#: plausible inertias, the Panda), a study of another setting (its boxes cover every robot), kept beside
+#: the first one in the same directory.
+ARMS_FILE, ARMS_PAYLOAD_FILE, ARMS_PROVENANCE = ("robots_arms.csv", "robots_arms_payload.csv",
+                                                 "robots_arms_provenance.json")
+_PROVENANCE_OF = {ROBOTS_FILE: ROBOTS_PROVENANCE, PAYLOAD_FILE: ROBOTS_PROVENANCE, ARMS_FILE: ARMS_PROVENANCE,
+                  ARMS_PAYLOAD_FILE: ARMS_PROVENANCE}
+
+
+def _provenance_of(path) -> str:
+    from pathlib import Path
+
+    return _PROVENANCE_OF.get(Path(path).name, ROBOTS_PROVENANCE)
 FRONTS_FILE, FRONTS_PROVENANCE = "robots_fronts.csv", "robots_fronts_provenance.json"
 #: The objectives of a robot's front, all minimised: Eq 9's FoD, the peak torque as a fraction of the
 #: joints' limits, the energy of the step.
@@ -558,12 +573,12 @@ def _widen(df: pd.DataFrame, columns) -> pd.DataFrame:
 
 
 def load_robots(path) -> pd.DataFrame:
-    """A ``robots.csv`` with its dtypes; ValueError naming the file if it is unreadable, lacks a column
-    or has an incomplete row."""
+    """A ``robots.csv`` (or ``robots_arms.csv``) with its dtypes; ValueError naming the file if it is
+    unreadable, lacks a column or has an incomplete row."""
     from ..runner import read_csv
 
     df = read_csv(path, _narrow(ROBOT_COLUMNS), complete=(*_KEY, "seed", "budget", "tsompc_version"),
-                  what="robot-study", key=_KEY, provenance=ROBOTS_PROVENANCE,
+                  what="robot-study", key=_KEY, provenance=_provenance_of(path),
                   dtype={"bound_params": str, "variant": str}, keep_default_na=True)
     df = _widen(df, ROBOT_COLUMNS)
     df["bound_params"] = df["bound_params"].fillna("")
@@ -574,11 +589,11 @@ def load_robots(path) -> pd.DataFrame:
 
 
 def load_payload(path) -> pd.DataFrame:
-    """A ``robots_payload.csv``; ValueError naming the file when it is bad."""
+    """A ``robots_payload.csv`` (or ``robots_arms_payload.csv``); ValueError naming the file when it is bad."""
     from ..runner import read_csv
 
     df = read_csv(path, PAYLOAD_COLUMNS, complete=(*_KEY, "fraction", "payload"), what="robot payload scan",
-                  key=(*_KEY, "fraction", "payload"), provenance=ROBOTS_PROVENANCE, dtype={"variant": str})
+                  key=(*_KEY, "fraction", "payload"), provenance=_provenance_of(path), dtype={"variant": str})
     for c in ("settled", "stopped"):
         df[c] = df[c].astype(bool)
     return df[list(PAYLOAD_COLUMNS)]
@@ -591,15 +606,18 @@ def _order(runs: pd.DataFrame, extra=()) -> pd.DataFrame:
     return runs.sort_values(["_r", "_c", "_v", "_p", "replicate", *extra]).drop(columns=["_r", "_c", "_v", "_p"])
 
 
-def robots_store(out):
-    """The :class:`~tsompc.runner.Store` of a robot study in ``out`` (robots.csv, robots_payload.csv)."""
+def robots_store(out, arms: bool = False):
+    """The :class:`~tsompc.runner.Store` of a robot study in ``out`` (robots.csv, robots_payload.csv), or with
+    ``arms`` of the study of robots beyond :data:`ROBOT_NAMES` (robots_arms.csv, robots_arms_payload.csv)."""
     from ..runner import Store
 
-    return Store(out, tables={"runs": ROBOTS_FILE, "payload": PAYLOAD_FILE},
+    runs_file, payload_file, record = ((ARMS_FILE, ARMS_PAYLOAD_FILE, ARMS_PROVENANCE) if arms else
+                                       (ROBOTS_FILE, PAYLOAD_FILE, ROBOTS_PROVENANCE))
+    return Store(out, tables={"runs": runs_file, "payload": payload_file},
                  columns={"runs": ROBOT_COLUMNS, "payload": PAYLOAD_COLUMNS}, key=tuple(_KEY),
                  read=lambda name, path: load_robots(path) if name == "runs" else load_payload(path),
                  order=lambda name, df: _order(df, () if name == "runs" else ("fraction",)),
-                 provenance=ROBOTS_PROVENANCE)
+                 provenance=record)
 
 
 def _split(result) -> dict:
@@ -644,8 +662,9 @@ def run_robots(out, *, robots=ROBOT_NAMES, optimizers=ROBOT_OPTIMIZERS, controll
     seeds = positive_int("seeds", seeds)
     jobs = check_engine(backend, jobs, scheduler)
     n_agents, n_iter, budget = run_budget(FAIR_PROTOCOL, n_agents, n_iter, budget)
-    store = robots_store(out)
-    setting = _setting(n_agents, n_iter, budget, ROBOT_NAMES if set(robots) <= set(ROBOT_NAMES) else ALL_ROBOT_NAMES)
+    arms = not set(robots) <= set(ROBOT_NAMES)
+    store = robots_store(out, arms)
+    setting = _setting(n_agents, n_iter, budget, ALL_ROBOT_NAMES if arms else ROBOT_NAMES)
     previous = store.read_provenance()
     if previous and {k: previous.get(k) for k in setting} != setting:
         raise ValueError(f"{store.out} holds a robot study of another setting; use another --out")
@@ -665,7 +684,7 @@ def run_robots(out, *, robots=ROBOT_NAMES, optimizers=ROBOT_OPTIMIZERS, controll
                 "seed_rule": "SeedSequence(root_seed, spawn_key=(index in STUDY_OPTIMIZERS, index in "
                              "STUDY_CONTROLLERS, replicate, 5, index in ROBOT_NAMES) + (v,) if the variant's index v in "
                              "ROBOT_VARIANTS[controller] > 0).generate_state(1, uint32)[0]",
-                "versions": installed_distributions(), "files": [ROBOTS_FILE, PAYLOAD_FILE]}
+                "versions": installed_distributions(), "files": list(store.tables.values())}
 
     order = sorted(robots, key=lambda r: -model(r).dof)
     keys = [(r, c, v, o, s) for r in order for c in controllers for v in ROBOT_VARIANTS[c] if v in variants
@@ -1047,4 +1066,82 @@ def inertia_shift(runs: pd.DataFrame) -> pd.DataFrame:
             rows.append({"arm": cyl.rsplit("-", 1)[0], "controller": c, "variant": v, "optimizer": o,
                          "median fod file": fa, "median fod plausible": fb, "fod ratio": ratio,
                          "median u_l2 file": ea, "median u_l2 plausible": eb})
+    return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------------------------------
+# the arms of issue 22: the verdict at equal knowledge of the limits
+#: The arms of the verdict: the UR5 (wrist locked and whole) with plausible inertias, and the Panda, each on
+#: the task that keeps every link above its mount.
+ARM_ROBOTS = ("ur5-3-cyl", "ur5-6-cyl", "panda")
+#: Who knows the limits that bind, and the variant of each family that stands for it (MPC, CTC): neither
+#: (the torque-only MPC of Eq 6 against the clipped CTC), the MPC alone (its QP holds the velocity and
+#: position limits; the CTC clipped), both (the CTC tracks Ruckig's reference within the limits).
+KNOWLEDGE = {"neither": ("hp10", "clip"), "mpc": ("limits", "clip"), "both": ("limits", "limited")}
+#: The rule that grades a robot's verdict (:func:`arms_grade` applies it).
+ARMS_RULE = ("strong: the best cells (each family's optimizer of lowest median FoD) and every optimizer's "
+             "Mann-Whitney test (Holm-corrected over the three, 0.05) name the same winner; moderate: the best cells "
+             "and at least two of the three optimizers do; weak: otherwise (the winner rests on the best cells, "
+             "or on fewer optimizers)")
+
+
+def arms_grade(winner: str, better: int, worse: int) -> str:
+    """The grade of :data:`ARMS_RULE` for a verdict naming ``winner`` ("MPC" or "CTC") with ``better``
+    optimizers significantly in the MPC's favour and ``worse`` in the CTC's."""
+    if winner not in ("MPC", "CTC"):
+        raise ValueError(f"winner must be MPC or CTC; got {winner!r}")
+    agree = better if winner == "MPC" else worse
+    return "strong" if agree == 3 else "moderate" if agree >= 2 else "weak"
+
+
+def arms_verdict(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per arm of :data:`ARM_ROBOTS` in ``runs`` and per setting of :data:`KNOWLEDGE` whose two variants it
+    holds: each family's best cell (the optimizer of lowest median FoD, a run without a feasible design
+    counting as inf; ties to the first of the study's optimizers) with its median FoD, feasible runs, and the
+    medians over its feasible runs of the energy ``u_l2``, the peak torque and the peak rate over the limits;
+    the margin (the CTC's median FoD over the MPC's), the counts of :func:`controller_effect` over the
+    optimizers, the winner by the best cells and its grade (:data:`ARMS_RULE`)."""
+    rows = []
+    for r in [a for a in ARM_ROBOTS if a in set(runs["robot"])]:
+        for knows, (vm, vc) in KNOWLEDGE.items():
+            g = runs[(runs["robot"] == r) & (((runs["controller"] == "mpc") & (runs["variant"] == vm))
+                                             | ((runs["controller"] == "ctc") & (runs["variant"] == vc)))]
+            if set(g["controller"]) != {"mpc", "ctc"}:
+                continue
+            summ = summary(g).set_index(["controller", "optimizer"])
+            row = {"robot": r, "knows": knows, "mpc_variant": vm, "ctc_variant": vc}
+            for c in ("mpc", "ctc"):
+                s = summ.loc[c]
+                order = [o for o in STUDY_OPTIMIZERS if o in s.index]
+                o = min(order, key=lambda k: (s.loc[k, "median fod"], order.index(k)))
+                row.update({f"{c}_optimizer": o, f"{c}_fod": float(s.loc[o, "median fod"]),
+                            f"{c}_feasible": int(s.loc[o, "feasible"]), f"{c}_runs": int(s.loc[o, "runs"]),
+                            f"{c}_u_l2": float(s.loc[o, "median u_l2"]), f"{c}_u_ratio": float(s.loc[o, "median u_ratio"]),
+                            f"{c}_qd_ratio": float(s.loc[o, "median qd_ratio"])})
+            _, counts = controller_effect(g, r)
+            winner = "MPC" if row["mpc_fod"] < row["ctc_fod"] else "CTC"
+            with np.errstate(invalid="ignore", divide="ignore"):
+                margin = row["ctc_fod"] / row["mpc_fod"]
+            row.update({"margin": float(margin), "mpc_better": int(counts["mpc_better"]),
+                        "mpc_worse": int(counts["mpc_worse"]), "undecided": int(counts["undecided"]),
+                        "winner": winner, "grade": arms_grade(winner, counts["mpc_better"], counts["mpc_worse"]),
+                        "energy_ratio": row["mpc_u_l2"] / row["ctc_u_l2"]})
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def mechanism_share(verdict: pd.DataFrame) -> pd.DataFrame:
+    """Per arm of ``verdict`` (:func:`arms_verdict`) with both settings: the margin of the MPC that alone knows
+    the limits (``margin_mpc``, CTC over MPC median FoD), the margin when both know them (``margin_both``), and
+    the share of the first, on a log scale, that was the CTC's missing mechanism:
+    ``1 - log(margin_both) / log(margin_mpc)`` (1: all of it; above 1: the CTC wins once it knows them; NaN where
+    the MPC alone did not win, ``margin_mpc <= 1``)."""
+    rows = []
+    for r, g in verdict.groupby("robot", sort=False):
+        g = g.set_index("knows")
+        if not {"mpc", "both"} <= set(g.index):
+            continue
+        m1, m2 = float(g.loc["mpc", "margin"]), float(g.loc["both", "margin"])
+        share = 1.0 - np.log(m2) / np.log(m1) if np.isfinite(m1) and m1 > 1 and np.isfinite(m2) else np.nan
+        rows.append({"robot": r, "margin_mpc": m1, "margin_both": m2, "share": share})
     return pd.DataFrame(rows)
