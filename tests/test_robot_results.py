@@ -166,3 +166,48 @@ def test_the_robot_fronts_are_complete_non_dominated_and_replay():
         again = S.front_objectives(row["robot"], row["controller"], y).iloc[0]
         for col in S.FRONT_OBJECTIVES:
             assert_close(again[col], row[col], what=f"front {row['robot']} {row['controller']} {col}")
+
+
+# -- the arms study (issue 22): the safe task, plausible UR5 inertias, the Panda; both families at both levels
+ARMS = ("ur5-3-cyl", "ur5-6-cyl", "panda")
+ARM_CELLS = (("mpc", "hp10"), ("mpc", "limits"), ("ctc", "clip"), ("ctc", "limited"))
+FILE_INERTIAS = ("ur5-3-erd", "ur5-6-erd")            # the CTC only, for the inertias' shift
+DESIGN = sorted([(r, c, v, o) for r in ARMS for c, v in ARM_CELLS for o in OPTIMIZERS]
+                + [(r, c, v, o) for r in FILE_INERTIAS for c, v in ARM_CELLS[2:] for o in OPTIMIZERS])
+
+
+def _arms():
+    return S.load_robots(BOOK_DATA / S.ARMS_FILE), json.loads((BOOK_DATA / S.ARMS_PROVENANCE).read_text())
+
+
+def test_the_arms_study_is_complete_within_its_limits_and_records_its_setting():
+    runs, record = _arms()
+    cells = runs.groupby(["robot", "controller", "variant", "optimizer"]).size()
+    assert sorted(cells.index) == DESIGN and cells.eq(SEEDS).all()
+    assert record["budget"] == 1500 and record["n_agents"] == 30 and set(runs["budget"]) == {1500}
+    assert record["boxes"] == json.loads(json.dumps({r: {c: S.robot_box(r, c) for c in STUDY_CONTROLLERS}
+                                                     for r in S.ALL_ROBOT_NAMES}))
+    assert all(recorded_platform(record, v) for v in set(runs["tsompc_version"]))
+    assert all(s == S.robot_seed(2022, r, o, c, k, v) for r, o, c, v, k, s in
+               runs[["robot", "optimizer", "controller", "variant", "replicate", "seed"]].itertuples(index=False))
+    ok = runs["success"]
+    assert (ok == (runs["value"] < S.PENALTY)).all() and (runs.loc[ok, "fod"] == runs.loc[ok, "value"]).all()
+    good = runs[ok]
+    assert (good["u_ratio"] <= 1.0 + 1e-12).all() and (good["qd_ratio"] <= 1.0).all()
+    payload = S.load_payload(BOOK_DATA / S.ARMS_PAYLOAD_FILE)
+    assert len(payload) == len(good) * len(S.PAYLOAD_FRACTIONS)
+
+
+@pytest.mark.recompute
+def test_the_best_design_of_every_arm_and_cell_replays():
+    """Each (arm, family, variant)'s best stored design replays its step's measures within the contract's
+    tolerance (chapter 19 recomputes a tuning from its seed)."""
+    runs, _ = _arms()
+    ok = runs[runs["success"]]
+    best = ok.sort_values(["fod", "optimizer", "replicate"], kind="stable").groupby(["robot", "controller", "variant"]).head(1)
+    assert len(best) == len(ARMS) * len(ARM_CELLS) + len(FILE_INERTIAS) * 2
+    for _, row in best.iterrows():
+        r, c, v = row["robot"], row["controller"], row["variant"]
+        ev = S.evaluate(r, c, _params(r, c, row)[None], variant=v).iloc[0]
+        for col in ("fod", "u_l2", "qd_ratio"):
+            assert_close(ev[col], row[col], what=f"{r} {c} {v} {col}")

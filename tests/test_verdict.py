@@ -78,11 +78,17 @@ def test_claims_table(facts):
     assert ("at 500 N m the CTC's at 3 of 4 reference points (no significant difference at the other), and without "
             "robustness the MPC's at every reference point; at 10 N m a tie at every reference point") in fair
     robots = verdict.beyond()["chapter-robots"]
-    assert "models of real manipulators" in robots and "the best-tuned CTC beats the best-tuned MPC" in robots
-    assert "only TSO tunes that CTC" in robots and "beats every tuned CTC run" in robots
+    assert "models of real manipulators" in robots and "with all 3 optimizers in the vertical plane" in robots
     # the horizontal plane's deciding CTC cell has a negative median FoD, flagged as Eq 9's artefact
     assert "is negative, an artefact of Eq 9" in robots and "−0.00771" in robots
-    assert "with all 3 optimizers in the vertical plane" in robots and "UR5-3" not in robots and "15-point" not in robots
+    # the arms at equal knowledge of the limits, each with its winner and grade; the first study's UR5 verdict,
+    # superseded, is not on the front page
+    assert "With both controllers knowing the velocity and position limits that bind" in robots
+    both = verdict.facts()["arms"]["verdict"].query("knows == 'both'")
+    assert list(both["robot"]) == ["ur5-3-cyl", "ur5-6-cyl", "panda"]
+    for _, v in both.iterrows():
+        assert f"on {verdict.ARM_WORDS[v['robot']]} the {v['winner']} wins ({v['grade']}; median FoD" in robots
+    assert "the best-tuned CTC beats" not in robots and "swept over 15" not in robots and "UR5-3" not in robots
 
 
 def test_every_grade_follows_the_rule():

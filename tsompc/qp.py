@@ -131,20 +131,35 @@ def factor(H, idx, nf, W):
 
 
 @numba.njit(cache=True)
+def _forward(U, c, v, start, nr):
+    """``v = U^-T c`` on the first ``nr`` entries of the upper factor ``U``, ``c`` zero before ``start``
+    (right-looking: the inner loop runs along a row of ``U``); ``v`` may be ``c``."""
+    for a in range(start):
+        v[a] = 0.0
+    for a in range(start, nr):
+        v[a] = c[a]
+    for k in range(start, nr):
+        v[k] /= U[k, k]
+        t = v[k]
+        for j in range(k + 1, nr):
+            v[j] -= U[k, j] * t
+
+
+@numba.njit(cache=True)
+def _backward(U, t, x, nr):
+    """``x = U^-1 t`` on the first ``nr`` entries; ``x`` may be ``t``."""
+    for a in range(nr - 1, -1, -1):
+        s = t[a]
+        for j in range(a + 1, nr):
+            s -= U[a, j] * x[j]
+        x[a] = s / U[a, a]
+
+
+@numba.njit(cache=True)
 def factor_solve(W, nf, rhs, y):
     """``y = (U^T U)^-1 rhs`` with the factor ``U`` of :func:`factor` (first ``nf`` entries)."""
-    for a in range(nf):
-        y[a] = rhs[a]
-    for k in range(nf):                       # U^T z = rhs
-        y[k] /= W[k, k]
-        yk = y[k]
-        for j in range(k + 1, nf):
-            y[j] -= W[k, j] * yk
-    for a in range(nf - 1, -1, -1):           # U y = z
-        s = y[a]
-        for j in range(a + 1, nf):
-            s -= W[a, j] * y[j]
-        y[a] = s / W[a, a]
+    _forward(W, rhs, y, 0, nf)                # U^T z = rhs
+    _backward(W, y, y, nf)                    # U y = z
 
 
 @numba.njit(cache=True)
@@ -302,37 +317,10 @@ def soft_workspace(n, m):
 # vector v = U^-T c (c its normal, U^T U = H), and the Schur complement S = V_W V_W^T of the working set
 # its upper Cholesky factor R, updated as constraints join (one column) and leave (Givens rotations).
 @numba.njit(cache=True)
-def _forward(U, c, v, start):
-    """``v = U^-T c`` for the upper factor ``U``, ``c`` zero before ``start`` (right-looking: rows of U)."""
-    n = c.shape[0]
-    for a in range(start):
-        v[a] = 0.0
-    for a in range(start, n):
-        v[a] = c[a]
-    for k in range(start, n):
-        v[k] /= U[k, k]
-        t = v[k]
-        if t != 0.0:
-            for j in range(k + 1, n):
-                v[j] -= U[k, j] * t
-
-
-@numba.njit(cache=True)
-def _backward(U, t, x):
-    """``x = U^-1 t``."""
-    n = t.shape[0]
-    for a in range(n - 1, -1, -1):
-        s = t[a]
-        for j in range(a + 1, n):
-            s -= U[a, j] * x[j]
-        x[a] = s / U[a, a]
-
-
-@numba.njit(cache=True)
 def _row_vector(U, A, k, Vr, vvalid):
     """``U^-T a_k``, cached in ``Vr[k]`` for the current factor."""
     if not vvalid[k]:
-        _forward(U, A[k], Vr[k], 0)
+        _forward(U, A[k], Vr[k], 0, A.shape[1])
         vvalid[k] = True
     return Vr[k]
 
@@ -355,11 +343,7 @@ def _append(ws, code, v):
         for a in range(n):
             t += vq[a] * v[a]
         z[q] = t
-    for q in range(s):                                # R^T z = V_W v
-        z[q] /= Rs[q, q]
-        t = z[q]
-        for j in range(q + 1, s):
-            z[j] -= Rs[q, j] * t
+    _forward(Rs, z, z, 0, s)                          # R^T z = V_W v
     d = vv
     for q in range(s):
         d -= z[q] * z[q]
@@ -417,7 +401,7 @@ def _constraint_vector(ws, A, code, n, out):
     for a in range(n):
         col[a] = 0.0
     col[i] = 1.0 if code < n else -1.0
-    _forward(U, col, out, i)
+    _forward(U, col, out, i, n)
 
 
 @numba.njit(cache=True)
@@ -440,17 +424,8 @@ def _subproblem(ws, lo, hi, b, state, n):
         vq = Vw[q]
         for a in range(n):
             t += vq[a] * t0[a]
-        nu[q] = t - _rhs_of(wl[q], n, lo, hi, b)
-    for q in range(s):                                # R^T z = rhs
-        nu[q] /= Rs[q, q]
-        t = nu[q]
-        for j in range(q + 1, s):
-            nu[j] -= Rs[q, j] * t
-    for q in range(s - 1, -1, -1):                    # R nu = z
-        t = nu[q]
-        for j in range(q + 1, s):
-            t -= Rs[q, j] * nu[j]
-        nu[q] = t / Rs[q, q]
+        z[q] = t - _rhs_of(wl[q], n, lo, hi, b)
+    factor_solve(Rs, s, z, nu)                        # R^T R nu = V_W t0 - d_W
     for a in range(n):
         tmp[a] = t0[a]
     for q in range(s):
@@ -458,7 +433,7 @@ def _subproblem(ws, lo, hi, b, state, n):
         vq = Vw[q]
         for a in range(n):
             tmp[a] -= t * vq[a]
-    _backward(U, tmp, xn)
+    _backward(U, tmp, xn, n)
     for i in range(n):
         if state[i] > 0:
             xn[i] = hi[i]
@@ -500,7 +475,7 @@ def _new_problem(ws, H, g, A, m):
         amax[k] = t
     for a in range(n):
         c[a] = -g[a]
-    _forward(U, c, t0, 0)
+    _forward(U, c, t0, 0, n)
     cnt[0] = 0
     return True
 
@@ -718,7 +693,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
     if not _new_problem(ws, H, g, A, m):
         return 0
     if not has_guess:
-        _backward(U, t0, x)
+        _backward(U, t0, x, n)
         clip_start(x, lo, hi, state)
         for k in range(m):
             cstate[k] = _SATISFIED

@@ -1094,15 +1094,15 @@ def arms_grade(winner: str, better: int, worse: int) -> str:
     return "strong" if agree == 3 else "moderate" if agree >= 2 else "weak"
 
 
-def arms_verdict(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per arm of :data:`ARM_ROBOTS` in ``runs`` and per setting of :data:`KNOWLEDGE` whose two variants it
+def arms_verdict(runs: pd.DataFrame, robots=ARM_ROBOTS) -> pd.DataFrame:
+    """Per arm of ``robots`` (default :data:`ARM_ROBOTS`) in ``runs`` and per setting of :data:`KNOWLEDGE` whose two variants it
     holds: each family's best cell (the optimizer of lowest median FoD, a run without a feasible design
     counting as inf; ties to the first of the study's optimizers) with its median FoD, feasible runs, and the
     medians over its feasible runs of the energy ``u_l2``, the peak torque and the peak rate over the limits;
     the margin (the CTC's median FoD over the MPC's), the counts of :func:`controller_effect` over the
     optimizers, the winner by the best cells and its grade (:data:`ARMS_RULE`)."""
     rows = []
-    for r in [a for a in ARM_ROBOTS if a in set(runs["robot"])]:
+    for r in [a for a in robots if a in set(runs["robot"])]:
         for knows, (vm, vc) in KNOWLEDGE.items():
             g = runs[(runs["robot"] == r) & (((runs["controller"] == "mpc") & (runs["variant"] == vm))
                                              | ((runs["controller"] == "ctc") & (runs["variant"] == vc)))]
