@@ -83,7 +83,7 @@ def test_claims_table(facts):
     assert "is negative, an artefact of Eq 9" in robots and "−0.00771" in robots
     # the arms at equal knowledge of the limits, each with its winner and grade; the first study's UR5 verdict,
     # superseded, is not on the front page
-    assert "With both controllers knowing the velocity and position limits that bind" in robots
+    assert "With both controllers knowing the limits that bind" in robots and "on a log scale" in robots
     both = verdict.facts()["arms"]["verdict"].query("knows == 'both'")
     assert list(both["robot"]) == ["ur5-3-cyl", "ur5-6-cyl", "panda"]
     for _, v in both.iterrows():
@@ -234,10 +234,10 @@ def test_the_arms_sentence_names_winner_grade_tuners_energy_and_the_missing_mech
     text = verdict.arms_sentence(v, share)
     assert "on the UR5 with its wrist locked (3 joints) the MPC wins (strong; median FoD 0.100 (TSO-tuned) against " \
            "0.200 (CMA-ES-tuned), the MPC at 1.50 times the CTC's energy; of the 4.0-fold margin" in text
-    assert "50 % was the CTC's missing mechanism" in text
+    assert "2.00-fold remains once the CTC knows them: 50 % of it, on a log scale, was the CTC's missing mechanism" in text
     assert "on the Franka Panda (7 joints) the CTC wins (moderate;" in text and "0.80 times" in text
     assert "the MPC did not win even when it alone knew the limits" in text
-    assert "the whole UR5 (6 joints) the CTC wins (weak;" in text and "all, and more, was the CTC's missing" in text
+    assert "the whole UR5 (6 joints) the CTC wins (weak;" in text and "(the CTC then wins 2.00-fold): all of it, and more" in text
     with pytest.raises(ValueError, match="both controllers"):
         verdict.arms_sentence(v[v["knows"] == "mpc"], share)
 
@@ -247,6 +247,6 @@ def test_the_arms_grade_follows_its_rule():
 
     assert [arms_grade("MPC", b, 0) for b in (3, 2, 1, 0)] == ["strong", "moderate", "weak", "weak"]
     assert arms_grade("CTC", 3, 0) == "weak" and arms_grade("CTC", 0, 3) == "strong"
-    assert "two of the three" in ARMS_RULE
+    assert "lower median FoD" in ARMS_RULE and "moderate when two of them do" in ARMS_RULE
     with pytest.raises(ValueError, match="winner must be MPC or CTC"):
         arms_grade("tie", 0, 0)

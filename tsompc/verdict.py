@@ -465,15 +465,19 @@ def arms_sentence(verdict: pd.DataFrame, share: pd.DataFrame) -> str:
                 f"the MPC at {v['energy_ratio']:.2f} times the CTC's energy")
         if r in getattr(sh, "index", ()) and np.isfinite(sh.loc[r, "share"]):
             m, q = sh.loc[r, "margin_mpc"], sh.loc[r, "share"]
+            b = sh.loc[r, "margin_both"]
             text += (f"; of the {m:.1f}-fold margin of the MPC that alone knew the limits, "
-                     + ("all, and more, was the CTC's missing mechanism" if q > 1 else
-                        f"{100 * q:.0f} % was the CTC's missing mechanism"))
+                     + (f"none remains once the CTC knows them (the CTC then wins {1 / b:.2f}-fold): all of it, and "
+                        "more, was the CTC's missing mechanism" if q > 1 else
+                        f"{b:.2f}-fold remains once the CTC knows them: {100 * q:.0f} % of it, on a log scale, was the "
+                        "CTC's missing mechanism"))
         elif r in getattr(sh, "index", ()):
             text += "; the MPC did not win even when it alone knew the limits"
         clauses.append(text + ")")
-    return ("With both controllers knowing the velocity and position limits that bind (the MPC in its QP, the CTC "
-            "through a reference shaped to them), at each arm's own limits, on a step that keeps every link 0.05 m "
-            "above the mount, each family tuned by TSO, CMA-ES and random search from 10 seeds: "
+    return ("With both controllers knowing the limits that bind (the MPC the velocity limits, and the position limits "
+            "a task can reach, in its QP; the CTC through a reference within the velocity, acceleration and jerk "
+            "limits), at each arm's own limits, on a step that keeps every link 0.05 m above the mount, each family "
+            "tuned by TSO, CMA-ES and random search from 10 seeds, the winner by the best cells' median FoD: "
             + "; ".join(clauses) + ".")
 
 

@@ -168,10 +168,11 @@ ROBOT_VARIANTS["mpc"] += ("limits",)
 
 #: The rate limits of the limit-aware MPC as a fraction of the velocity limits, where it differs from
 #: :data:`RATE_MARGIN` (0.97, the margin of the CTC's Ruckig reference too): the margin covers the LPV model's
-#: one-step error in the rates at the limit (:func:`rate_prediction_excess`: below 2 % on the UR5s, 6.3 % on
-#: the Panda, whose light wrist accelerates by up to 5 rad/s within one 10 ms sample, so that the model
-#: frozen at the sample's start misses the Coriolis terms' change); on the Panda 0.97 leaves every tuned
-#: design beyond a limit.
+#: one-step error in the rates at the limit (:func:`rate_prediction_excess`, on the designs of
+#: ``tests/test_robot_study.py``: below 2 % on the UR5s, 6.3 % on the Panda, whose light wrist joints change
+#: their rates by up to 2.5 rad/s within one 10 ms sample, so that the model frozen at the sample's start is
+#: off by the change of the Coriolis and inertia terms within it); on the Panda 0.97 let 17 of 30 random designs
+#: of the low-weight corner (log10 Qd in [-4, -1], R_j in [-14, -6]) exceed a limit, 0.93 none.
 MPC_RATE_MARGIN = {"panda": 0.93}
 
 
@@ -1079,10 +1080,10 @@ ARM_ROBOTS = ("ur5-3-cyl", "ur5-6-cyl", "panda")
 #: position limits; the CTC clipped), both (the CTC tracks Ruckig's reference within the limits).
 KNOWLEDGE = {"neither": ("hp10", "clip"), "mpc": ("limits", "clip"), "both": ("limits", "limited")}
 #: The rule that grades a robot's verdict (:func:`arms_grade` applies it).
-ARMS_RULE = ("strong: the best cells (each family's optimizer of lowest median FoD) and every optimizer's "
-             "Mann-Whitney test (Holm-corrected over the three, 0.05) name the same winner; moderate: the best cells "
-             "and at least two of the three optimizers do; weak: otherwise (the winner rests on the best cells, "
-             "or on fewer optimizers)")
+ARMS_RULE = ("the winner is the family whose best cell (its optimizer of lowest median FoD) has the lower median FoD; "
+             "its grade is strong when every one of the three optimizers' Mann-Whitney tests (Holm-corrected over the "
+             "three, 0.05) finds the winner significantly better, moderate when two of them do, weak otherwise (the "
+             "winner then rests on the best cells, or on one optimizer)")
 
 
 def arms_grade(winner: str, better: int, worse: int) -> str:
