@@ -170,8 +170,9 @@ ROBOT_VARIANTS["mpc"] += ("limits",)
 #: :data:`RATE_MARGIN` (0.97, the margin of the CTC's Ruckig reference too): the margin covers the LPV model's
 #: one-step error in the rates at the limit (:func:`rate_prediction_excess`, on the designs of
 #: ``tests/test_robot_study.py``: below 2 % on the UR5s, 6.3 % on the Panda, whose light wrist joints change
-#: their rates by up to 2.5 rad/s within one 10 ms sample, so that the model frozen at the sample's start is
-#: off by the change of the Coriolis and inertia terms within it); on the Panda 0.97 let 17 of 30 random designs
+#: their rates by up to 2.7 rad/s within one 10 ms sample on the tuned designs' steps (chapter 19), so that
+#: the model frozen at the sample's start is off by the change of the Coriolis and inertia terms within it);
+#: on the Panda 0.97 let 17 of 30 random designs
 #: of the low-weight corner (log10 Qd in [-4, -1], R_j in [-14, -6]) exceed a limit, 0.93 none.
 MPC_RATE_MARGIN = {"panda": 0.93}
 
