@@ -282,3 +282,13 @@ def test_the_limit_aware_mpcs_rate_margin_covers_its_one_step_error_on_each_robo
     assert S.mpc_rate_margin("panda") == 0.93
     with pytest.raises(ValueError, match="robot must be one of"):
         S.mpc_rate_margin("ur10")
+
+
+def test_the_lowest_lowered_frame_leaves_out_the_frames_that_turn_in_place():
+    rb = S.model("ur5-3-cyl")
+    path = tasks.step_path(rb, tasks.safe_step(rb))
+    name, z = tasks.lowest_link(rb, path)
+    lowered, zl = tasks.lowest_link(rb, path, lowered=True)
+    assert name == "shoulder_pan_joint" and lowered != name and zl > z >= tasks.MOUNT_CLEARANCE
+    heights = tasks.link_heights(rb, path)
+    assert zl == heights.min(axis=0)[np.ptp(heights, axis=0) > 1e-9].min()

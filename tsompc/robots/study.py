@@ -182,15 +182,16 @@ def mpc_rate_margin(robot: str) -> float:
     return MPC_RATE_MARGIN.get(_choice("robot", robot, ALL_ROBOT_NAMES), RATE_MARGIN)
 
 
-def rate_prediction_excess(robot: str, X, near: float = 0.9) -> float:
+def rate_prediction_excess(robot: str, X, near: float = 0.9, resp=None) -> float:
     """How far the plant's joint rates exceed the limit-aware MPC's one-step prediction where the prediction
     comes within ``near`` of a velocity limit, as a fraction of the limit (the largest over the step responses
-    of the MPC designs ``X``): the error that the margin of the QP's rate rows must cover."""
+    of the MPC designs ``X``): the error that the margin of the QP's rate rows must cover.  ``resp``: those
+    step responses, if already simulated (:func:`step_response` of ``X`` with the variant ``limits``)."""
     from .mpc import robot_model_matrices
 
     rb = model(robot)
     n = rb.dof
-    resp = step_response(robot, "mpc", X, variant="limits")
+    resp = step_response(robot, "mpc", X, variant="limits") if resp is None else resp
     x, u = np.asarray(resp.x, float), np.asarray(resp.u, float)
     keep = ~np.asarray(resp.stopped)
     x, u = x[keep], u[keep]

@@ -177,11 +177,13 @@ def link_heights(robot: Robot, q) -> np.ndarray:
     return out
 
 
-def lowest_link(robot: Robot, q) -> tuple[str, float]:
-    """The lowest moving frame over the configurations ``q`` (m, n) and its height in m."""
+def lowest_link(robot: Robot, q, lowered: bool = False) -> tuple[str, float]:
+    """The lowest moving frame over the configurations ``q`` (m, n) and its height in m; with ``lowered``, among
+    the frames whose height changes over ``q`` (not those at the base's height, which turn in place)."""
     h = link_heights(robot, q)
     moving = [f.name for f in robot.model.frames if f.parentJoint > 0]
-    k = int(np.argmin(h.min(axis=0)))
+    low = h.min(axis=0)
+    k = int(np.argmin(np.where(np.ptp(h, axis=0) > 1e-9, low, np.inf) if lowered else low))
     return moving[k], float(h[:, k].min())
 
 
