@@ -35,6 +35,10 @@ Then the gravity experiment that chose the default ``gravity="feedforward"``: th
 error after 3 s (2 s with ``--quick``) of the step on the UR5 (3 and 6 joints) for the three
 modes and input weights R = 0, 1e-4, 1e-3 (Q = 50 on the angles, 0.1 on the rates).
 
+Both engines are timed over the same closed loop: every step of the run (2 s; the limits, the 3 s
+step of the study), so that a ratio compares the same mix of steps (during the move the limit-aware
+QP takes some ten times the iterations it takes at rest; until the session of 2026-12-24 CVXPY was
+timed on the first 60 steps only, which flattered the compiled engine's average over all of them).
 Timings are the shortest of several repetitions (the CVXPY loop: one run of its steps); the
 machine is shared, so read the ratios.  The last line
 printed is a JSON object with every number.  ``OPENBLAS_NUM_THREADS=1`` is set before NumPy is
@@ -80,7 +84,7 @@ def _population(n, P, seed=0):
     return Q, R
 
 
-def engines(names, duration, cvxpy_steps, repeats, P=30):
+def engines(names, duration, repeats, P=30):
     from tsompc.closed_loop import simulate
     from tsompc.robots import CvxpyRobotMPC, RobotMPC, RobotPlant, robot_by_name, robot_step
 
@@ -98,9 +102,9 @@ def engines(names, duration, cvxpy_steps, repeats, P=30):
         t_pop = _best(lambda: pop.simulate(plant, ref, duration=duration), max(1, repeats // 2)) / (K * P)
         cvx = CvxpyRobotMPC(rob, Q, R)
         simulate(cvx, plant, ref, duration=2 * TS, x0=rob.x0)                 # compile the problem
-        t0 = time.perf_counter()
-        resp = simulate(cvx, plant, ref, duration=cvxpy_steps * TS, x0=rob.x0)
-        t_cvx = (time.perf_counter() - t0) / cvxpy_steps
+        t0 = time.perf_counter()                      # the same closed-loop steps as the compiled engine's
+        resp = simulate(cvx, plant, ref, duration=duration, x0=rob.x0)
+        t_cvx = (time.perf_counter() - t0) / K
         X = resp.x[0, :-1]
         uf = np.array([RobotMPC(rob, Q, R).plan(x, ref.sample(TS, fast.horizon + 1 + k)[0][k:])[0, 0]
                        for k, x in enumerate(X)])
@@ -108,7 +112,7 @@ def engines(names, duration, cvxpy_steps, repeats, P=30):
         rel = float((np.abs(uf - uc).max(axis=1) / np.maximum(np.abs(uc).max(axis=1), 1e-6)).max())
         rows.append({"robot": name, "dof": n, "fast_us": t_fast * 1e6, "fast_pop_us": t_pop * 1e6,
                      "cvxpy_us": t_cvx * 1e6, "ratio": t_cvx / t_fast, "fast_in_Ts": t_fast < TS,
-                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": cvxpy_steps})
+                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": K})
     return rows
 
 
@@ -145,7 +149,7 @@ def paper_case(duration, repeats, P=30):
 LIMIT_ROBOTS = ("ur5-3-cyl", "ur5-6-cyl", "panda")
 
 
-def limits(names, duration, cvxpy_steps, repeats):
+def limits(names, duration, repeats):
     """The compiled engine with the study's state limits against CVXPY with the same, per closed-loop step."""
     from tsompc.closed_loop import simulate
     from tsompc.robots import CvxpyRobotMPC, RobotMPC, RobotPlant, robot_by_name, robot_step
@@ -170,10 +174,10 @@ def limits(names, duration, cvxpy_steps, repeats):
         its, softened = eng.n_iterations / eng.n_solves, eng.n_softened
         cvx = CvxpyRobotMPC(rob, Q, R, **lim)
         simulate(cvx, plant, ref, duration=2 * TS, x0=rob.x0)                 # compile the problem
-        t0 = time.perf_counter()
-        rc = simulate(cvx, plant, ref, duration=cvxpy_steps * TS, x0=rob.x0)
-        t_cvx = (time.perf_counter() - t0) / cvxpy_steps
-        windows = ref.sample(TS, cvxpy_steps + eng.horizon + 1)[0]
+        t0 = time.perf_counter()                      # the same closed-loop steps as the compiled engine's
+        rc = simulate(cvx, plant, ref, duration=duration, x0=rob.x0)
+        t_cvx = (time.perf_counter() - t0) / K
+        windows = ref.sample(TS, K + eng.horizon + 1)[0]
         one = RobotMPC(rob, Q, R, **lim)
         uf = np.array([one.plan(x, windows[k:k + eng.horizon + 1])[0, 0] for k, x in enumerate(rc.x[0, :-1])])
         uc = rc.u[0]
@@ -183,7 +187,7 @@ def limits(names, duration, cvxpy_steps, repeats):
                      "limits_over_box": a / b, "cvxpy_limits_us": t_cvx * 1e6, "limits_ratio": t_cvx / a,
                      "iterations_per_solve": its, "softened_solves": int(softened),
                      "peak_rate_ratio": float((np.abs(resp.x[0, :, n:]) / rob.qd_max).max()),
-                     "limits_max_rel_diff": rel, "cvxpy_steps": cvxpy_steps, "duration": duration})
+                     "limits_max_rel_diff": rel, "cvxpy_steps": K, "duration": duration})
     return rows
 
 
@@ -234,12 +238,12 @@ def main(argv=None):
                         help=f"the robots of the limits benchmark (default {' '.join(LIMIT_ROBOTS)}: the study's)")
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    duration, cvx_steps, repeats = (0.5, 20, 3) if args.quick else (2.0, 60, 5)
+    duration, repeats = (0.5, 3) if args.quick else (2.0, 5)
     names = ("two-link", "ur5-3", "ur5-6")
     out = {"OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"), "Ts_us": TS * 1e6, "horizon": 10,
            "quick": args.quick}
     if not args.no_limits:
-        out["limits"] = limits(tuple(args.limit_robots), 3.0 if not args.quick else 1.0, cvx_steps, repeats)
+        out["limits"] = limits(tuple(args.limit_robots), 3.0 if not args.quick else 1.0, repeats)
         print("The MPC with the limits in its QP (compiled) against CVXPY with the same limits, per step")
         for r in out["limits"]:
             print(f"  {r['robot']:9s} {r['limit_rows']:4d} rows: limits {r['limits_us']:8.1f} us, box only "
@@ -249,7 +253,7 @@ def main(argv=None):
                   f"{r['limits_max_rel_diff']:.1e}")
     if args.only_limits:
         return _finish(out, args, argv)
-    out["engines"] = engines(names, duration, cvx_steps, repeats)
+    out["engines"] = engines(names, duration, repeats)
     print(f"Per agent-step cost, Hp = 10, real-time budget Ts = {TS * 1e6:.0f} us")
     print(f"{'robot':10s} {'dof':>3s} {'fast us':>9s} {'pop30 us':>9s} {'cvxpy us':>10s} {'ratio':>7s} "
           f"{'fast<Ts':>7s} {'cvxpy<Ts':>8s} {'max rel diff':>12s}")

@@ -133,3 +133,40 @@ def test_bad_input_names_the_parameter(kwargs, message):
     args.update(kwargs)
     with pytest.raises(ValueError, match=message):
         solve_soft_qp(**args)
+
+
+
+def _right_looking(H, idx, nf):
+    """The textbook right-looking upper Cholesky in plain Python: the order of operations ``factor`` keeps."""
+    W = np.zeros((nf, nf))
+    for a in range(nf):
+        for b in range(a, nf):
+            W[a, b] = H[idx[a], idx[b]]
+    for k in range(nf):
+        W[k, k] = np.sqrt(W[k, k])
+        inv = 1.0 / W[k, k]
+        for j in range(k + 1, nf):
+            W[k, j] *= inv
+        for i in range(k + 1, nf):
+            for j in range(i, nf):
+                W[i, j] -= W[k, i] * W[k, j]
+    return W
+
+
+@pytest.mark.parametrize("nf", [1, 3, 4, 5, 9, 31])
+def test_the_factor_is_the_right_looking_cholesky_to_the_last_bit(nf):
+    """The compiled factor takes the rows' updates four at a time, row by row: every entry must see the
+    textbook order of operations (so that the engines' closed loops, and the committed studies, are unchanged)."""
+    from tsompc.qp import factor
+
+    rng = np.random.default_rng(nf)
+    M = rng.normal(size=(40, 40))
+    H = M @ M.T + 1e-3 * np.eye(40)
+    idx = rng.permutation(40)[:nf].astype(np.int64)
+    W = np.full((40, 40), np.nan)
+    assert factor(H, idx, nf, W)
+    U = np.triu(W[:nf, :nf])
+    np.testing.assert_array_equal(U, _right_looking(H, idx, nf))
+    np.testing.assert_allclose(U.T @ U, H[np.ix_(idx, idx)], rtol=1e-10, atol=1e-10 * np.abs(H).max())
+    H[idx[-1], idx[-1]] = -1.0                       # not positive definite: reported
+    assert not factor(H, idx, nf, W)

@@ -108,25 +108,37 @@ def factor(H, idx, nf, W):
     """Upper Cholesky factor ``U`` (``U^T U = H[idx, idx]``, first ``nf`` entries of ``idx``) in ``W``;
     False if a pivot falls below ``1e-13`` of its diagonal entry (not positive definite).
 
-    Built row by row (right-looking, so that the inner loops run over contiguous memory); only the
-    upper triangle of ``H`` is read."""
+    Built row by row: row ``i`` takes the updates of the finished rows ``k < i`` in the order of ``k``
+    (four at a time, so that each entry is loaded and stored once per four), then is scaled by its pivot;
+    every entry sees the same operations in the same order as in the right-looking factorisation, and the
+    inner loops run over contiguous memory.  Only the upper triangle of ``H`` is read."""
     for a in range(nf):
         ia = idx[a]
         for b in range(a, nf):
             W[a, b] = H[ia, idx[b]]
-    for k in range(nf):
-        d = W[k, k]
-        if not d > _PIVOT_TOL * H[idx[k], idx[k]]:
+    for i in range(nf):
+        wi = W[i]
+        k = 0
+        while k + 4 <= i:
+            f0, f1, f2, f3 = W[k, i], W[k + 1, i], W[k + 2, i], W[k + 3, i]
+            r0, r1, r2, r3 = W[k], W[k + 1], W[k + 2], W[k + 3]
+            for j in range(i, nf):
+                wi[j] = (((wi[j] - f0 * r0[j]) - f1 * r1[j]) - f2 * r2[j]) - f3 * r3[j]
+            k += 4
+        while k < i:
+            f = W[k, i]
+            rk = W[k]
+            for j in range(i, nf):
+                wi[j] -= f * rk[j]
+            k += 1
+        d = wi[i]
+        if not d > _PIVOT_TOL * H[idx[i], idx[i]]:
             return False
         d = np.sqrt(d)
-        W[k, k] = d
+        wi[i] = d
         inv = 1.0 / d
-        for j in range(k + 1, nf):
-            W[k, j] *= inv
-        for i in range(k + 1, nf):
-            f = W[k, i]
-            for j in range(i, nf):
-                W[i, j] -= f * W[k, j]
+        for j in range(i + 1, nf):
+            wi[j] *= inv
     return True
 
 
@@ -139,20 +151,22 @@ def _forward(U, c, v, start, nr):
     for a in range(start, nr):
         v[a] = c[a]
     for k in range(start, nr):
-        v[k] /= U[k, k]
+        uk = U[k]                             # a row view: the inner loops index one dimension
+        v[k] /= uk[k]
         t = v[k]
         for j in range(k + 1, nr):
-            v[j] -= U[k, j] * t
+            v[j] -= uk[j] * t
 
 
 @numba.njit(cache=True)
 def _backward(U, t, x, nr):
     """``x = U^-1 t`` on the first ``nr`` entries; ``x`` may be ``t``."""
     for a in range(nr - 1, -1, -1):
+        ua = U[a]
         s = t[a]
         for j in range(a + 1, nr):
-            s -= U[a, j] * x[j]
-        x[a] = s / U[a, a]
+            s -= ua[j] * x[j]
+        x[a] = s / ua[a]
 
 
 @numba.njit(cache=True)
@@ -309,7 +323,7 @@ def soft_workspace(n, m):
     return (np.empty((n, n)), np.zeros(2, np.int64), np.empty(n, np.int64), np.empty((n, n)), np.empty((n, n)),
             np.empty((m, n)), np.zeros(m, np.bool_), np.zeros(m, np.bool_), np.empty(n), np.empty(n), np.empty(n),
             np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(n), np.empty(n), np.empty(n), np.empty(m),
-            np.empty(m))
+            np.empty(m), np.empty((n, m)), np.empty(n, np.int64), np.empty((n, n)))
 
 
 # The working set of the soft solver is a list of constraint codes: j < n the upper bound x_j <= hi_j,
@@ -329,7 +343,7 @@ def _row_vector(U, A, k, Vr, vvalid):
 def _append(ws, code, v):
     """Add the constraint ``code`` with vector ``v`` to the working set; False (nothing added) if it
     depends on the working set to working precision (the new pivot of R below 1e-12 of ``v.v``)."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     n = v.shape[0]
     s = cnt[0]
     vv = 0.0
@@ -338,11 +352,12 @@ def _append(ws, code, v):
     if s >= n or not vv > 0.0:
         return False
     for q in range(s):
-        t = 0.0
-        vq = Vw[q]
-        for a in range(n):
-            t += vq[a] * v[a]
-        z[q] = t
+        z[q] = 0.0
+    for a in range(n):                                # z = V_W v, column by column (each sum in the order of a)
+        va = v[a]
+        if va != 0.0:                                 # a bound's vector is zero before its index
+            for q in range(s):
+                z[q] += VwT[a, q] * va
     _forward(Rs, z, z, 0, s)                          # R^T z = V_W v
     d = vv
     for q in range(s):
@@ -354,6 +369,7 @@ def _append(ws, code, v):
     Rs[s, s] = np.sqrt(d)
     for a in range(n):
         Vw[s, a] = v[a]
+        VwT[a, s] = v[a]
     wl[s] = code
     cnt[0] = s + 1
     return True
@@ -363,7 +379,7 @@ def _append(ws, code, v):
 def _remove(ws, q):
     """Take the ``q``-th constraint out of the working set: its column leaves R, and Givens rotations
     restore the triangle."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     s = cnt[0]
     n = Vw.shape[1]
     for j in range(q, s - 1):
@@ -372,6 +388,9 @@ def _remove(ws, q):
         wl[j] = wl[j + 1]
         for a in range(n):
             Vw[j, a] = Vw[j + 1, a]
+    for a in range(n):
+        for j in range(q, s - 1):
+            VwT[a, j] = VwT[a, j + 1]
     for j in range(q, s - 1):                         # zero the subdiagonal R[j + 1, j]
         a = Rs[j, j]
         b = Rs[j + 1, j]
@@ -391,7 +410,7 @@ def _remove(ws, q):
 @numba.njit(cache=True)
 def _constraint_vector(ws, A, code, n, out):
     """``U^-T c`` of the constraint ``code`` into ``out``."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     if code >= 2 * n:
         v = _row_vector(U, A, code - 2 * n, Vr, vvalid)
         for a in range(n):
@@ -417,14 +436,16 @@ def _rhs_of(code, n, lo, hi, b):
 def _subproblem(ws, lo, hi, b, state, n):
     """Minimiser ``xn`` of the working set's subproblem and the working set's multipliers ``nu``:
     ``S nu = V_W t0 - d_W``, ``xn = U^-1 (t0 - V_W^T nu)``; the bounds of the working set exactly."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     s = cnt[0]
     for q in range(s):
-        t = 0.0
-        vq = Vw[q]
-        for a in range(n):
-            t += vq[a] * t0[a]
-        z[q] = t - _rhs_of(wl[q], n, lo, hi, b)
+        z[q] = 0.0
+    for a in range(n):                                # V_W t0, column by column (each sum in the order of a)
+        ta = t0[a]
+        for q in range(s):
+            z[q] += VwT[a, q] * ta
+    for q in range(s):
+        z[q] = z[q] - _rhs_of(wl[q], n, lo, hi, b)
     factor_solve(Rs, s, z, nu)                        # R^T R nu = V_W t0 - d_W
     for a in range(n):
         tmp[a] = t0[a]
@@ -444,7 +465,7 @@ def _subproblem(ws, lo, hi, b, state, n):
 @numba.njit(cache=True)
 def _sync(ws, A, rho, cstate, n):
     """Keep ``t0 = U^-T (-c)``, ``c = g + sum_{violated} rho_k a_k``, in step with the rows' states."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     for k in range(cstate.shape[0]):
         viol = cstate[k] == _VIOLATED
         if viol != cin[k]:
@@ -458,7 +479,7 @@ def _sync(ws, A, rho, cstate, n):
 @numba.njit(cache=True)
 def _new_problem(ws, H, g, A, m):
     """Factor ``H = U^T U`` (False if not positive definite) and set ``t0 = U^-T (-g)``, no row in ``c``."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     n = g.shape[0]
     for a in range(n):
         wl[a] = a
@@ -473,6 +494,15 @@ def _new_problem(ws, H, g, A, m):
         for a in range(n):
             t = max(t, abs(A[k, a]))
         amax[k] = t
+    for a in range(n):                               # A^T, and the zero top of each of its columns
+        at = AT[a]
+        kst[a] = m
+        for k in range(m):
+            at[k] = A[k, a]
+        for k in range(m):
+            if at[k] != 0.0:
+                kst[a] = k
+                break
     for a in range(n):
         c[a] = -g[a]
     _forward(U, c, t0, 0, n)
@@ -484,7 +514,7 @@ def _new_problem(ws, H, g, A, m):
 def _build(ws, A, b, x, state, cstate, n):
     """The working set of ``state`` (bounds) and the active rows of ``cstate``; a row that depends on
     the rest leaves it (classified at ``x`` by its sign)."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     cnt[0] = 0
     for i in range(n):
         if state[i] != 0:
@@ -513,13 +543,26 @@ def _states(b, cstate, res):
 
 
 @numba.njit(cache=True)
-def _classify(A, b, x, cstate, res):
+def _add_times(ws, v, out):
+    """``out += A v`` from the transposed rows ``A^T`` of :func:`_new_problem`, column by column: every
+    row's sum runs in the order of the columns, as a row-by-row product adds it, but the rows advance
+    together (a vector loop, not one chain of additions per row); the rows that are zero at the top of a
+    column (``kst``) and the columns where ``v`` is zero add nothing and are skipped."""
+    AT, kst = ws[20], ws[21]
+    m = out.shape[0]
+    for i in range(v.shape[0]):
+        vi = v[i]
+        if vi != 0.0:
+            for k in range(kst[i], m):
+                out[k] += AT[i, k] * vi
+
+
+@numba.njit(cache=True)
+def _classify(ws, b, x, cstate, res):
     """Residuals ``res = A x - b``, and the rows' states from them (:func:`_states`)."""
     for k in range(b.shape[0]):
-        t = -b[k]
-        for i in range(x.shape[0]):
-            t += A[k, i] * x[i]
-        res[k] = t
+        res[k] = -b[k]
+    _add_times(ws, x, res)
     _states(b, cstate, res)
 
 
@@ -535,7 +578,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
     ``H`` and its working set (that of ``state`` and ``cstate``).
     Returns ``(status, iterations)``.
     """
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     n = g.shape[0]
     m = b.shape[0]
     hmax = 0.0
@@ -550,7 +593,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         lam[k] = 0.0
     if cnt[1] != 1:
         return NOT_PD, 0                             # soft_start did not factor H
-    _classify(A, b, x, cstate, res)
+    _classify(ws, b, x, cstate, res)
     _sync(ws, A, rho, cstate, n)
     for it in range(max_iter):
         _subproblem(ws, lo, hi, b, state, n)
@@ -585,11 +628,10 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         # lies, to working precision, in the span of the working set)
         for i in range(n):
             step[i] = xn[i] - x[i] if state[i] == 0 else 0.0
-        for k in range(m if moving else 0):
-            t = 0.0
-            for i in range(n):
-                t += A[k, i] * step[i]
-            Ap[k] = t
+        if moving:
+            for k in range(m):
+                Ap[k] = 0.0
+            _add_times(ws, step, Ap)
         drift = 0.0
         for q in range(s if moving else 0):
             if wl[q] >= 2 * n:
@@ -638,7 +680,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         for i in range(n):
             if state[i] == 0:
                 x[i] = min(hi[i], max(lo[i], xn[i]))
-        _classify(A, b, x, cstate, res)
+        _classify(ws, b, x, cstate, res)
         _sync(ws, A, rho, cstate, n)
         # multipliers of the working set (a bound's is its row's: c = +-e_i), scaled by max|c|
         worst = -lam_tol
@@ -654,9 +696,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
                 continue
             k = code - 2 * n
             lam[k] = nu[q]
-            ak = 0.0
-            for i in range(n):
-                ak = max(ak, abs(A[k, i]))
+            ak = amax[k]
             if nu[q] * ak < worst:
                 worst = nu[q] * ak
                 release = q
@@ -687,7 +727,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
     bound they cross and the subproblem solved again (at most 4 rounds); else the start is the clipped
     guess with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last
     subproblem's minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     n = g.shape[0]
     m = b.shape[0]
     if not _new_problem(ws, H, g, A, m):
@@ -722,7 +762,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
                     x[i] = xn[i]
             # the subproblem was solved with the rows outside the working set satisfied; where one is
             # violated at the new point, soft_qp solves it again with that row's penalty term
-            _classify(A, b, x, cstate, res)
+            _classify(ws, b, x, cstate, res)
             for k in range(m):
                 if cstate[k] == _VIOLATED:
                     return 1
