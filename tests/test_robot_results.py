@@ -171,9 +171,8 @@ def test_the_robot_fronts_are_complete_non_dominated_and_replay():
 # -- the arms study (issue 22): the safe task, plausible UR5 inertias, the Panda; both families at both levels
 ARMS = ("ur5-3-cyl", "ur5-6-cyl", "panda")
 ARM_CELLS = (("mpc", "hp10"), ("mpc", "limits"), ("ctc", "clip"), ("ctc", "limited"))
-FILE_INERTIAS = ("ur5-3-erd", "ur5-6-erd")            # the CTC only, for the inertias' shift
-DESIGN = sorted([(r, c, v, o) for r in ARMS for c, v in ARM_CELLS for o in OPTIMIZERS]
-                + [(r, c, v, o) for r in FILE_INERTIAS for c, v in ARM_CELLS[2:] for o in OPTIMIZERS])
+FILE_INERTIAS = ("ur5-3-erd", "ur5-6-erd")            # the same cells, for how much the inertias move the verdict
+DESIGN = sorted([(r, c, v, o) for r in ARMS + FILE_INERTIAS for c, v in ARM_CELLS for o in OPTIMIZERS])
 
 
 def _arms():
@@ -205,7 +204,7 @@ def test_the_best_design_of_every_arm_and_cell_replays():
     runs, _ = _arms()
     ok = runs[runs["success"]]
     best = ok.sort_values(["fod", "optimizer", "replicate"], kind="stable").groupby(["robot", "controller", "variant"]).head(1)
-    assert len(best) == len(ARMS) * len(ARM_CELLS) + len(FILE_INERTIAS) * 2
+    assert len(best) == len(ARMS + FILE_INERTIAS) * len(ARM_CELLS)
     for _, row in best.iterrows():
         r, c, v = row["robot"], row["controller"], row["variant"]
         ev = S.evaluate(r, c, _params(r, c, row)[None], variant=v).iloc[0]
