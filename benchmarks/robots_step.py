@@ -112,7 +112,7 @@ def engines(names, duration, repeats, P=30):
         rel = float((np.abs(uf - uc).max(axis=1) / np.maximum(np.abs(uc).max(axis=1), 1e-6)).max())
         rows.append({"robot": name, "dof": n, "fast_us": t_fast * 1e6, "fast_pop_us": t_pop * 1e6,
                      "cvxpy_us": t_cvx * 1e6, "ratio": t_cvx / t_fast, "fast_in_Ts": t_fast < TS,
-                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": K})
+                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": K, "duration": duration})
     return rows
 
 
