@@ -27,7 +27,7 @@ def test_the_committed_ratios_compare_the_same_steps():
     steps = np.rint(timed["duration"].to_numpy(float) / 0.01)
     np.testing.assert_array_equal(timed["cvxpy_steps"].to_numpy(float), steps)
     lim = timed[timed["table"] == "limits"]
-    np.testing.assert_allclose(lim["limits_ratio"], lim["cvxpy_limits_us"] / lim["limits_us"], rtol=1e-9)
+    np.testing.assert_allclose(lim["limits_ratio"], lim["cvxpy_limits_us"] / lim["limits_us"], rtol=1e-5)   # the CSV keeps 6 digits
 
 
 @pytest.mark.parametrize("part", ["limits", "engines"])
