@@ -330,6 +330,9 @@ def soft_workspace(n, m):
 # n <= j < 2n the lower bound -x_{j-n} <= -lo_{j-n}, j >= 2n the row a_{j-2n} x <= b_{j-2n}.  Each has its
 # vector v = U^-T c (c its normal, U^T U = H), and the Schur complement S = V_W V_W^T of the working set
 # its upper Cholesky factor R, updated as constraints join (one column) and leave (Givens rotations).
+# V_W is kept in both layouts (Vw by rows for the subproblem's update of t0 - V_W^T nu, VwT by columns for the
+# products V_W v), and A by columns (AT, with each column's first nonzero row kst) for A p and A x: a column
+# layout lets the rows' sums advance together in one vector loop, each in the order a row-by-row sum takes.
 @numba.njit(cache=True)
 def _row_vector(U, A, k, Vr, vvalid):
     """``U^-T a_k``, cached in ``Vr[k]`` for the current factor."""
@@ -548,7 +551,7 @@ def _add_times(ws, v, out):
     row's sum runs in the order of the columns, as a row-by-row product adds it, but the rows advance
     together (a vector loop, not one chain of additions per row); the rows that are zero at the top of a
     column (``kst``) and the columns where ``v`` is zero add nothing and are skipped."""
-    AT, kst = ws[20], ws[21]
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
     m = out.shape[0]
     for i in range(v.shape[0]):
         vi = v[i]
@@ -575,7 +578,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
     be none); the other rows are classified at ``x``.  On exit ``x`` is the minimiser, ``cstate`` the
     rows' states (0 satisfied, 1 active, 2 violated) and ``lam`` (m,) their multipliers (``rho_k``
     for a violated row, 0 for a satisfied one).  ``ws`` must hold :func:`soft_start`'s factor of this
-    ``H`` and its working set (that of ``state`` and ``cstate``).
+    ``H``, the columns of this ``A`` and its working set (that of ``state`` and ``cstate``).
     Returns ``(status, iterations)``.
     """
     U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
