@@ -117,27 +117,28 @@ def factor(H, idx, nf, W):
         for b in range(a, nf):
             W[a, b] = H[ia, idx[b]]
     for i in range(nf):
-        wi = W[i]
+        wi = W[i, i:nf]                       # slices from index 0: the loops vectorize (measured 1.5x)
+        L = nf - i
         k = 0
         while k + 4 <= i:
             f0, f1, f2, f3 = W[k, i], W[k + 1, i], W[k + 2, i], W[k + 3, i]
-            r0, r1, r2, r3 = W[k], W[k + 1], W[k + 2], W[k + 3]
-            for j in range(i, nf):
+            r0, r1, r2, r3 = W[k, i:nf], W[k + 1, i:nf], W[k + 2, i:nf], W[k + 3, i:nf]
+            for j in range(L):
                 wi[j] = (((wi[j] - f0 * r0[j]) - f1 * r1[j]) - f2 * r2[j]) - f3 * r3[j]
             k += 4
         while k < i:
             f = W[k, i]
-            rk = W[k]
-            for j in range(i, nf):
+            rk = W[k, i:nf]
+            for j in range(L):
                 wi[j] -= f * rk[j]
             k += 1
-        d = wi[i]
+        d = wi[0]
         if not d > _PIVOT_TOL * H[idx[i], idx[i]]:
             return False
         d = np.sqrt(d)
-        wi[i] = d
+        wi[0] = d
         inv = 1.0 / d
-        for j in range(i + 1, nf):
+        for j in range(1, L):
             wi[j] *= inv
     return True
 
@@ -151,11 +152,12 @@ def _forward(U, c, v, start, nr):
     for a in range(start, nr):
         v[a] = c[a]
     for k in range(start, nr):
-        uk = U[k]                             # a row view: the inner loops index one dimension
-        v[k] /= uk[k]
+        v[k] /= U[k, k]
         t = v[k]
-        for j in range(k + 1, nr):
-            v[j] -= uk[j] * t
+        uk = U[k, k + 1:nr]                   # slices from index 0: the loop vectorizes
+        vk = v[k + 1:nr]
+        for j in range(nr - k - 1):
+            vk[j] -= uk[j] * t
 
 
 @numba.njit(cache=True)
@@ -323,7 +325,7 @@ def soft_workspace(n, m):
     return (np.empty((n, n)), np.zeros(2, np.int64), np.empty(n, np.int64), np.empty((n, n)), np.empty((n, n)),
             np.empty((m, n)), np.zeros(m, np.bool_), np.zeros(m, np.bool_), np.empty(n), np.empty(n), np.empty(n),
             np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(n), np.empty(n), np.empty(n), np.empty(m),
-            np.empty(m), np.empty((n, m)), np.empty(n, np.int64), np.empty((n, n)))
+            np.empty(m), np.empty(n, np.int64), np.empty((n, n)))
 
 
 # The working set of the soft solver is a list of constraint codes: j < n the upper bound x_j <= hi_j,
@@ -334,10 +336,10 @@ def soft_workspace(n, m):
 # products V_W v), and A by columns (AT, with each column's first nonzero row kst) for A p and A x: a column
 # layout lets the rows' sums advance together in one vector loop, each in the order a row-by-row sum takes.
 @numba.njit(cache=True)
-def _row_vector(U, A, k, Vr, vvalid):
-    """``U^-T a_k``, cached in ``Vr[k]`` for the current factor."""
+def _row_vector(U, AT, k, Vr, vvalid):
+    """``U^-T a_k`` (``a_k`` the column ``AT[:, k]``), cached in ``Vr[k]`` for the current factor."""
     if not vvalid[k]:
-        _forward(U, A[k], Vr[k], 0, A.shape[1])
+        _forward(U, AT[:, k], Vr[k], 0, AT.shape[0])
         vvalid[k] = True
     return Vr[k]
 
@@ -346,7 +348,7 @@ def _row_vector(U, A, k, Vr, vvalid):
 def _append(ws, code, v):
     """Add the constraint ``code`` with vector ``v`` to the working set; False (nothing added) if it
     depends on the working set to working precision (the new pivot of R below 1e-12 of ``v.v``)."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     n = v.shape[0]
     s = cnt[0]
     vv = 0.0
@@ -382,7 +384,7 @@ def _append(ws, code, v):
 def _remove(ws, q):
     """Take the ``q``-th constraint out of the working set: its column leaves R, and Givens rotations
     restore the triangle."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     s = cnt[0]
     n = Vw.shape[1]
     for j in range(q, s - 1):
@@ -411,11 +413,11 @@ def _remove(ws, q):
 
 
 @numba.njit(cache=True)
-def _constraint_vector(ws, A, code, n, out):
+def _constraint_vector(ws, AT, code, n, out):
     """``U^-T c`` of the constraint ``code`` into ``out``."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     if code >= 2 * n:
-        v = _row_vector(U, A, code - 2 * n, Vr, vvalid)
+        v = _row_vector(U, AT, code - 2 * n, Vr, vvalid)
         for a in range(n):
             out[a] = v[a]
         return
@@ -439,7 +441,7 @@ def _rhs_of(code, n, lo, hi, b):
 def _subproblem(ws, lo, hi, b, state, n):
     """Minimiser ``xn`` of the working set's subproblem and the working set's multipliers ``nu``:
     ``S nu = V_W t0 - d_W``, ``xn = U^-1 (t0 - V_W^T nu)``; the bounds of the working set exactly."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     s = cnt[0]
     for q in range(s):
         z[q] = 0.0
@@ -466,13 +468,13 @@ def _subproblem(ws, lo, hi, b, state, n):
 
 
 @numba.njit(cache=True)
-def _sync(ws, A, rho, cstate, n):
+def _sync(ws, AT, rho, cstate, n):
     """Keep ``t0 = U^-T (-c)``, ``c = g + sum_{violated} rho_k a_k``, in step with the rows' states."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     for k in range(cstate.shape[0]):
         viol = cstate[k] == _VIOLATED
         if viol != cin[k]:
-            v = _row_vector(U, A, k, Vr, vvalid)
+            v = _row_vector(U, AT, k, Vr, vvalid)
             r = rho[k] if viol else -rho[k]
             for a in range(n):
                 t0[a] -= r * v[a]
@@ -480,9 +482,9 @@ def _sync(ws, A, rho, cstate, n):
 
 
 @numba.njit(cache=True)
-def _new_problem(ws, H, g, A, m):
+def _new_problem(ws, H, g, AT, m):
     """Factor ``H = U^T U`` (False if not positive definite) and set ``t0 = U^-T (-g)``, no row in ``c``."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     n = g.shape[0]
     for a in range(n):
         wl[a] = a
@@ -493,15 +495,12 @@ def _new_problem(ws, H, g, A, m):
     for k in range(m):
         vvalid[k] = False
         cin[k] = False
-        t = 0.0
-        for a in range(n):
-            t = max(t, abs(A[k, a]))
-        amax[k] = t
-    for a in range(n):                               # A^T, and the zero top of each of its columns
+        amax[k] = 0.0
+    for a in range(n):                               # max |A_k|, and the zero top of each column of A (kst)
         at = AT[a]
         kst[a] = m
         for k in range(m):
-            at[k] = A[k, a]
+            amax[k] = max(amax[k], abs(at[k]))
         for k in range(m):
             if at[k] != 0.0:
                 kst[a] = k
@@ -514,21 +513,21 @@ def _new_problem(ws, H, g, A, m):
 
 
 @numba.njit(cache=True)
-def _build(ws, A, b, x, state, cstate, n):
+def _build(ws, AT, b, x, state, cstate, n):
     """The working set of ``state`` (bounds) and the active rows of ``cstate``; a row that depends on
     the rest leaves it (classified at ``x`` by its sign)."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     cnt[0] = 0
     for i in range(n):
         if state[i] != 0:
             code = i if state[i] > 0 else n + i
-            _constraint_vector(ws, A, code, n, rhs)
+            _constraint_vector(ws, AT, code, n, rhs)
             if not _append(ws, code, rhs):
                 state[i] = 0                         # x stays at the bound, now a free variable
     dropped = False
     for k in range(cstate.shape[0]):
         if cstate[k] == _ACTIVE:
-            v = _row_vector(U, A, k, Vr, vvalid)
+            v = _row_vector(U, AT, k, Vr, vvalid)
             if not _append(ws, 2 * n + k, v):
                 cstate[k] = _SATISFIED
                 dropped = True
@@ -546,31 +545,34 @@ def _states(b, cstate, res):
 
 
 @numba.njit(cache=True)
-def _add_times(ws, v, out):
+def _add_times(ws, AT, v, out):
     """``out += A v`` from the transposed rows ``A^T`` of :func:`_new_problem`, column by column: every
     row's sum runs in the order of the columns, as a row-by-row product adds it, but the rows advance
     together (a vector loop, not one chain of additions per row); the rows that are zero at the top of a
     column (``kst``) and the columns where ``v`` is zero add nothing and are skipped."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     m = out.shape[0]
     for i in range(v.shape[0]):
         vi = v[i]
         if vi != 0.0:
-            for k in range(kst[i], m):
-                out[k] += AT[i, k] * vi
+            k0 = kst[i]
+            col = AT[i, k0:m]                 # slices from index 0: the loop vectorizes
+            o = out[k0:m]
+            for k in range(m - k0):
+                o[k] += col[k] * vi
 
 
 @numba.njit(cache=True)
-def _classify(ws, b, x, cstate, res):
+def _classify(ws, AT, b, x, cstate, res):
     """Residuals ``res = A x - b``, and the rows' states from them (:func:`_states`)."""
     for k in range(b.shape[0]):
         res[k] = -b[k]
-    _add_times(ws, x, res)
+    _add_times(ws, AT, x, res)
     _states(b, cstate, res)
 
 
 @numba.njit(cache=True)
-def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
+def soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam):
     """The primal active-set method of the module docstring for the soft problem.
 
     On entry ``x`` lies in the box with ``state`` its bound states (:func:`clip_start`), and
@@ -581,7 +583,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
     ``H``, the columns of this ``A`` and its working set (that of ``state`` and ``cstate``).
     Returns ``(status, iterations)``.
     """
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     n = g.shape[0]
     m = b.shape[0]
     hmax = 0.0
@@ -596,8 +598,8 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         lam[k] = 0.0
     if cnt[1] != 1:
         return NOT_PD, 0                             # soft_start did not factor H
-    _classify(ws, b, x, cstate, res)
-    _sync(ws, A, rho, cstate, n)
+    _classify(ws, AT, b, x, cstate, res)
+    _sync(ws, AT, rho, cstate, n)
     for it in range(max_iter):
         _subproblem(ws, lo, hi, b, state, n)
         s = cnt[0]
@@ -634,7 +636,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         if moving:
             for k in range(m):
                 Ap[k] = 0.0
-            _add_times(ws, step, Ap)
+            _add_times(ws, AT, step, Ap)
         drift = 0.0
         for q in range(s if moving else 0):
             if wl[q] >= 2 * n:
@@ -666,7 +668,7 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
             for k in range(m):
                 res[k] += alpha * Ap[k]
             if kind == 2:
-                v = _row_vector(U, A, block, Vr, vvalid)
+                v = _row_vector(U, AT, block, Vr, vvalid)
                 cstate[block] = _ACTIVE
                 if not _append(ws, 2 * n + block, v):
                     cstate[block] = _SATISFIED           # depends on the working set: classified below
@@ -674,17 +676,17 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
                 x[block] = hi[block] if kind > 0 else lo[block]
                 state[block] = kind
                 code = block if kind > 0 else n + block
-                _constraint_vector(ws, A, code, n, rhs)
+                _constraint_vector(ws, AT, code, n, rhs)
                 if not _append(ws, code, rhs):
                     return DEPENDENT, it + 1
             _states(b, cstate, res)
-            _sync(ws, A, rho, cstate, n)
+            _sync(ws, AT, rho, cstate, n)
             continue
         for i in range(n):
             if state[i] == 0:
                 x[i] = min(hi[i], max(lo[i], xn[i]))
-        _classify(ws, b, x, cstate, res)
-        _sync(ws, A, rho, cstate, n)
+        _classify(ws, AT, b, x, cstate, res)
+        _sync(ws, AT, rho, cstate, n)
         # multipliers of the working set (a bound's is its row's: c = +-e_i), scaled by max|c|
         worst = -lam_tol
         release = -1
@@ -717,12 +719,12 @@ def soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam):
         else:
             k = code - 2 * n
             cstate[k] = _SATISFIED if nu[release] < 0.0 else _VIOLATED
-            _sync(ws, A, rho, cstate, n)
+            _sync(ws, AT, rho, cstate, n)
     return MAXITER, max_iter
 
 
 @numba.njit(cache=True)
-def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
+def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws):
     """Start of :func:`soft_qp`; factors ``H`` into ``ws``.  Without a guess: the clipped unconstrained
     minimiser, no row in the working set.  With one: ``cstate`` holds the guessed working set's rows (1)
     and ``guess`` a point; the subproblem's minimiser on the guessed bounds and rows is the start if it
@@ -730,17 +732,17 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
     bound they cross and the subproblem solved again (at most 4 rounds); else the start is the clipped
     guess with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last
     subproblem's minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
-    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, AT, kst, VwT = ws
+    U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     n = g.shape[0]
     m = b.shape[0]
-    if not _new_problem(ws, H, g, A, m):
+    if not _new_problem(ws, H, g, AT, m):
         return 0
     if not has_guess:
         _backward(U, t0, x, n)
         clip_start(x, lo, hi, state)
         for k in range(m):
             cstate[k] = _SATISFIED
-        _build(ws, A, b, x, state, cstate, n)
+        _build(ws, AT, b, x, state, cstate, n)
         return 1
     for i in range(n):
         x[i] = guess[i]
@@ -752,7 +754,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
         else:
             cstate[k] = _SATISFIED
     # the guessed working set; a row that depends on the rest, or a bound that cannot join, ends the guess
-    ok = nguess > 0 and not _build(ws, A, b, x, state, cstate, n)
+    ok = nguess > 0 and not _build(ws, AT, b, x, state, cstate, n)
     for _ in range(_START_ROUNDS if ok else 0):
         _subproblem(ws, lo, hi, b, state, n)
         outside = 0
@@ -765,7 +767,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
                     x[i] = xn[i]
             # the subproblem was solved with the rows outside the working set satisfied; where one is
             # violated at the new point, soft_qp solves it again with that row's penalty term
-            _classify(ws, b, x, cstate, res)
+            _classify(ws, AT, b, x, cstate, res)
             for k in range(m):
                 if cstate[k] == _VIOLATED:
                     return 1
@@ -785,7 +787,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
                 code = n + i
             else:
                 continue
-            _constraint_vector(ws, A, code, n, rhs)
+            _constraint_vector(ws, AT, code, n, rhs)
             if not _append(ws, code, rhs):
                 ok = False
                 break
@@ -798,7 +800,7 @@ def soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws):
     for i in range(n):
         x[i] = guess[i]
     clip_start(x, lo, hi, state)
-    _build(ws, A, b, x, state, cstate, n)
+    _build(ws, AT, b, x, state, cstate, n)
     return 1
 
 
@@ -897,6 +899,7 @@ def solve_soft_qp(H, g, lo, hi, A, b, rho, x0=None, active=None, max_iter: int =
     if A.ndim != 2 or A.shape[1] != n:
         raise ValueError(f"A must have shape (m, {n}); got {A.shape}")
     m = A.shape[0]
+    AT = np.ascontiguousarray(A.T)                   # the compiled solver takes A by columns
     b = np.ascontiguousarray(finite_array("b", b))
     if b.shape != (m,):
         raise ValueError(f"b must have shape ({m},); got {b.shape}")
@@ -915,9 +918,9 @@ def solve_soft_qp(H, g, lo, hi, A, b, rho, x0=None, active=None, max_iter: int =
         if x0 is None:
             guess = np.clip(np.zeros(n), lo, hi)
     ws = soft_workspace(n, m)
-    start = soft_start(H, g, lo, hi, A, b, rho, guess, has_guess, x, state, cstate, ws)
+    start = soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws)
     if start == 0:
         return SoftQPResult(x, lam, cstate, NOT_PD, 0, np.nan)
-    status, it = soft_qp(H, g, lo, hi, A, b, rho, x, state, cstate, max_iter, ws, lam)
+    status, it = soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam)
     obj = 0.5 * x @ H @ x + g @ x + float(rho @ np.maximum(A @ x - b, 0.0))
     return SoftQPResult(x, lam, cstate, status, it, obj)

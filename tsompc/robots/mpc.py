@@ -297,10 +297,19 @@ def _free_step(Ad, w, xf, xn):
 
 
 @numba.njit(cache=True)
-def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn):
-    """``H`` (N, N) and ``g`` (N,) of the condensed QP, ``N = n Hp``; see the module docstring."""
+def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn):
+    """``H`` (N, N) and ``g`` (N,) of the condensed QP, ``N = n Hp``; see the module docstring.
+
+    ``G_m = A_d^m B_d``; ``P`` holds the products ``G_i^T Q G_j`` (block ``(i, j)``, ``j <= i``), built row
+    by row along contiguous rows of ``QGs = Q [G_0 ... G_{Hp-1}]`` (nx, N) so that the inner loop is a
+    vector loop; each entry is its sum over the state in the state's order.  The block ``(j, l)``, ``j <= l``,
+    of ``H`` is ``sum_{T <= Hp-1-l} G_{T+l-j}^T Q G_T``, the block below and to its right plus one product
+    (the sum in the order of ``T``); only the upper triangle is summed, and mirrored."""
     Hp = G.shape[0]
     nx, nu = Bd.shape
+    N = Hp * nu
+    P0 = P[0]
+    P1 = P[1]
     for a in range(nx):
         for b in range(nu):
             G[0, a, b] = Bd[a, b]
@@ -311,28 +320,46 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn):
                 for c in range(nx):
                     s += Ad[a, c] * G[m - 1, c, b]
                 G[m, a, b] = s
-    for m in range(Hp):
-        for a in range(nx):
+    for c in range(nx):                               # QGs[c] = q_c [G_{Hp-1} ... G_0][c], blocks reversed
+        qc = q[c]
+        Qc = QGs[c]
+        for m in range(Hp):
+            o = (Hp - 1 - m) * nu
             for b in range(nu):
-                QG[m, a, b] = q[a] * G[m, a, b]
-    for d in range(Hp):
-        for a in range(nu):
-            for b in range(nu):
-                S[a, b] = 0.0
-        for T in range(Hp - d):
-            for a in range(nu):
-                for b in range(nu):
-                    s = 0.0
-                    for c in range(nx):
-                        s += G[T + d, c, a] * QG[T, c, b]
-                    S[a, b] += s
-            j = Hp - 1 - d - T
-            l = j + d
-            for a in range(nu):
-                for b in range(nu):
-                    v = S[a, b] if (d > 0 or a <= b) else S[b, a]
-                    H[j * nu + a, l * nu + b] = v
-                    H[l * nu + b, j * nu + a] = v
+                Qc[o + b] = qc * G[m, c, b]
+    # H row block j = Hp-1-i, two rows at a time: P_a[(Hp-1-T) nu + b - j nu] = (G_i^T Q G_T)[a, b] for T <= i
+    # (the loops run over slices from index 0: measured 3x faster than over the offset range)
+    for i in range(Hp):
+        j = Hp - 1 - i
+        lo = j * nu
+        L = N - lo
+        P0 = P[0, :L]
+        P1 = P[1, :L]
+        for a in range(0, nu, 2):
+            two = a + 1 < nu
+            for k in range(L):
+                P0[k] = 0.0
+                P1[k] = 0.0
+            for c in range(nx):
+                Qc = QGs[c, lo:]
+                e0 = G[i, c, a]
+                e1 = G[i, c, a + 1] if two else 0.0
+                for k in range(L):
+                    t = Qc[k]
+                    P0[k] += e0 * t
+                    P1[k] += e1 * t
+            for e in range(2 if two else 1):
+                Pr = P0 if e == 0 else P1
+                Hr = H[lo + a + e, lo:]
+                if j < Hp - 1:
+                    Hn = H[lo + a + e + nu, lo + nu:]
+                    for k in range(L - nu):
+                        Hr[k] = Hn[k] + Pr[k]
+                for k in range(L - nu, L):
+                    Hr[k] = Pr[k]
+    for a in range(N):
+        for b in range(a + 1, N):
+            H[b, a] = H[a, b]
     for j in range(Hp):
         for a in range(nu):
             H[j * nu + a, j * nu + a] += rw[a]
@@ -361,7 +388,7 @@ def _workspace(n, Hp):
     nx = 2 * n
     N = n * Hp
     return (_model_ws(n), np.empty((nx, nx)), np.empty((nx, n)), np.empty(nx), np.empty(n), np.empty((Hp, nx, n)),
-            np.empty((Hp, nx, n)), np.empty((n, n)), np.empty((N, N)), np.empty(N), np.empty(nx), np.empty(nx),
+            np.empty((nx, N)), np.empty((2, N)), np.empty((N, N)), np.empty(N), np.empty(nx), np.empty(nx),
             np.empty(N), np.empty(N, np.int8), np.empty(N, np.int64), np.empty(N), np.empty((N, N)), np.empty(N),
             np.empty(N), np.empty(N, np.int64), np.empty(N), np.empty(N))
 
@@ -369,13 +396,13 @@ def _workspace(n, Hp):
 @numba.njit(cache=True)
 def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_warm, plan, ws):
     """One MPC solve: model, condensing, QP; writes the plan (n Hp,) and returns (status, iterations)."""
-    mws, Ad, Bd, w, gk, G, QG, S, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
+    mws, Ad, Bd, w, gk, G, QGs, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
     n = dyn.shape[0]
     N = g.shape[0]
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return _NOT_PD, 0
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn)
     for i in range(N):
         hi[i] = umax[i % n]
         lo[i] = -hi[i]
@@ -404,8 +431,9 @@ def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_war
 
 
 @numba.njit(cache=True)
-def _limit_rows(Ad, w, G, x, cidx, clo, chi, A, b, xf, xn):
-    """The softened state limits as rows ``A U <= b`` of the condensed torques ``U``.
+def _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn):
+    """The softened state limits as rows ``A U <= b`` of the condensed torques ``U``, ``A`` by columns
+    (``AT`` = ``A^T``, (N, m): the layout of :func:`tsompc.qp.soft_qp`).
 
     Row ``2 ((i - 1) nc + c)`` is the upper limit ``x_i[cidx[c]] <= chi[c]`` of the prediction
     ``x_i = free_i + sum_{j<i} G_{i-1-j} u_j`` (``i = 1..Hp``), the next row the lower limit."""
@@ -418,23 +446,26 @@ def _limit_rows(Ad, w, G, x, cidx, clo, chi, A, b, xf, xn):
         for c in range(nc):
             sidx = cidx[c]
             up = 2 * ((i - 1) * nc + c)
-            for j in range(Hp):
-                for v in range(n):
-                    if j < i:
-                        coef = G[i - 1 - j, sidx, v]
-                        A[up, j * n + v] = coef
-                        A[up + 1, j * n + v] = -coef
-                    else:
-                        A[up, j * n + v] = 0.0
-                        A[up + 1, j * n + v] = 0.0
             b[up] = chi[c] - xf[sidx]
             b[up + 1] = xf[sidx] - clo[c]
+    for j in range(Hp):
+        for v in range(n):
+            col = AT[j * n + v]
+            for up in range(2 * j * nc):              # rows of samples i <= j: u_j does not reach them
+                col[up] = 0.0
+            for i in range(j + 1, Hp + 1):
+                Gm = G[i - 1 - j]
+                for c in range(nc):
+                    up = 2 * ((i - 1) * nc + c)
+                    coef = Gm[cidx[c], v]
+                    col[up] = coef
+                    col[up + 1] = -coef
 
 
 @numba.njit(cache=True)
 def _cworkspace(n, Hp, m):
     N = n * Hp
-    return (np.empty((m, N)), np.empty(m), np.empty(m), np.zeros(m, np.int8), np.empty(m), soft_workspace(N, m))
+    return (np.empty((N, m)), np.empty(m), np.empty(m), np.zeros(m, np.int8), np.empty(m), soft_workspace(N, m))
 
 
 @numba.njit(cache=True)
@@ -444,8 +475,8 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
 
     Writes the plan (n Hp,) and the rows' states to ``cprev`` (m,) (read first as the previous solve's,
     for the warm start); returns (status, iterations, rows violated at the solution)."""
-    mws, Ad, Bd, w, gk, G, QG, S, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
-    A, b, rho, cst, lam, sws = cws
+    mws, Ad, Bd, w, gk, G, QGs, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
+    AT, b, rho, cst, lam, sws = cws
     n = dyn.shape[0]
     N = g.shape[0]
     m = b.shape[0]
@@ -453,8 +484,8 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return _NOT_PD, 0, 0
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn)
-    _limit_rows(Ad, w, G, x, cidx, clo, chi, A, b, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn)
+    _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn)
     for i in range(N):
         hi[i] = umax[i % n]
         lo[i] = -hi[i]
@@ -478,10 +509,10 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
             guess[i] = uc[i % n]
         for k in range(m):
             cst[k] = 0
-    start = soft_start(H, g, lo, hi, A, b, rho, guess, True, xs, st, cst, sws)
+    start = soft_start(H, g, lo, hi, AT, b, rho, guess, True, xs, st, cst, sws)
     if start == 0:
         return _NOT_PD, 0, 0
-    status, it = soft_qp(H, g, lo, hi, A, b, rho, xs, st, cst, max_iter, sws, lam)
+    status, it = soft_qp(H, g, lo, hi, AT, b, rho, xs, st, cst, max_iter, sws, lam)
     violated = 0
     for k in range(m):
         cprev[k] = cst[k]
@@ -493,16 +524,17 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
 
 
 @numba.njit(cache=True)
-def _qp_data(dyn, grav, x, r, q, rw, Ts, mode, umax, cidx, clo, chi, H, g, lo, hi, A, b):
-    """The condensed QP of one agent: ``H, g``, the torque box ``lo, hi`` and the limit rows ``A, b``."""
+def _qp_data(dyn, grav, x, r, q, rw, Ts, mode, umax, cidx, clo, chi, H, g, lo, hi, AT, b):
+    """The condensed QP of one agent: ``H, g``, the torque box ``lo, hi`` and the limit rows ``A, b``
+    (``AT`` = ``A^T``)."""
     n = dyn.shape[0]
     Hp = r.shape[0] - 1
-    mws, Ad, Bd, w, gk, G, QG, S, Hw, gw, xf, xn = _workspace(n, Hp)[:12]
+    mws, Ad, Bd, w, gk, G, QGs, P, Hw, gw, xf, xn = _workspace(n, Hp)[:12]
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return False
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QG, S, H, g, xf, xn)
-    _limit_rows(Ad, w, G, x, cidx, clo, chi, A, b, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn)
+    _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn)
     for i in range(n * Hp):
         hi[i] = umax[i % n]
         lo[i] = -hi[i]
@@ -894,12 +926,12 @@ def robot_condensed_qp(mpc: "RobotMPC", x, r) -> dict:
         raise ValueError("mpc must be a RobotMPC of one agent")
     x, r = _window(mpc.robot, x, r, 1, mpc.horizon)
     N, m = mpc.n_joints * mpc.horizon, mpc.n_limit_rows
-    H, g, lo, hi, A, b = np.empty((N, N)), np.empty(N), np.empty(N), np.empty(N), np.empty((m, N)), np.empty(m)
+    H, g, lo, hi, AT, b = np.empty((N, N)), np.empty(N), np.empty(N), np.empty(N), np.empty((N, m)), np.empty(m)
     cidx, clo, chi, rho = mpc._limits
     if not _qp_data(mpc._dyn, mpc._grav, x[0], r, mpc.Q[0], mpc.R[0], mpc.Ts, mpc._mode, mpc.u_max, cidx, clo, chi,
-                    H, g, lo, hi, A, b):
+                    H, g, lo, hi, AT, b):
         raise MPCSolverError("the robot's mass matrix is not positive definite at x")
-    return {"H": H, "g": g, "lo": lo, "hi": hi, "A": A, "b": b, "rho": np.full(m, rho)}
+    return {"H": H, "g": g, "lo": lo, "hi": hi, "A": np.ascontiguousarray(AT.T), "b": b, "rho": np.full(m, rho)}
 
 
 def robot_model_matrices(robot: Robot, x, Ts: float = 0.01, gravity: str = "feedforward"):
