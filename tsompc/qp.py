@@ -495,16 +495,16 @@ def _new_problem(ws, H, g, AT, m):
     for k in range(m):
         vvalid[k] = False
         cin[k] = False
-        amax[k] = 0.0
-    for a in range(n):                               # max |A_k|, and the zero top of each column of A (kst)
+        amax[k] = -1.0                               # max |A_k|, computed where it is needed (_row_scale)
+    for a in range(n):                               # the zero top of each column of A (kst), eight at a time
         at = AT[a]
-        kst[a] = m
-        for k in range(m):
-            amax[k] = max(amax[k], abs(at[k]))
-        for k in range(m):
-            if at[k] != 0.0:
-                kst[a] = k
-                break
+        k = 0
+        while k + 8 <= m and (abs(at[k]) + abs(at[k + 1]) + abs(at[k + 2]) + abs(at[k + 3]) + abs(at[k + 4])
+                              + abs(at[k + 5]) + abs(at[k + 6]) + abs(at[k + 7])) == 0.0:
+            k += 8
+        while k < m and at[k] == 0.0:
+            k += 1
+        kst[a] = k
     for a in range(n):
         c[a] = -g[a]
     _forward(U, c, t0, 0, n)
@@ -560,6 +560,17 @@ def _add_times(ws, AT, v, out):
             o = out[k0:m]
             for k in range(m - k0):
                 o[k] += col[k] * vi
+
+
+@numba.njit(cache=True)
+def _row_scale(AT, amax, k):
+    """``max |A_k|``, cached in ``amax[k]`` (negative: not yet computed for this problem)."""
+    if amax[k] < 0.0:
+        t = 0.0
+        for a in range(AT.shape[0]):
+            t = max(t, abs(AT[a, k]))
+        amax[k] = t
+    return amax[k]
 
 
 @numba.njit(cache=True)
@@ -645,15 +656,15 @@ def soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam):
             if cstate[k] == _ACTIVE:
                 continue
             t = Ap[k]
-            if abs(t) <= _STEP_TOL * nf * amax[k] * pmax or abs(t) <= _DRIFT_FACTOR * drift:
-                continue
             if cstate[k] == _SATISFIED and t > 0.0:
                 r = -res[k] / t
             elif cstate[k] == _VIOLATED and t < 0.0:
                 r = -res[k] / t
             else:
                 continue
-            if r < alpha:
+            # (the row's scale only for a row that would block: max |A_k| is computed on demand)
+            if (r < alpha and abs(t) > _DRIFT_FACTOR * drift
+                    and abs(t) > _STEP_TOL * nf * _row_scale(AT, amax, k) * pmax):
                 alpha = max(r, 0.0)
                 block = k
                 kind = 2
@@ -701,7 +712,7 @@ def soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam):
                 continue
             k = code - 2 * n
             lam[k] = nu[q]
-            ak = amax[k]
+            ak = _row_scale(AT, amax, k)
             if nu[q] * ak < worst:
                 worst = nu[q] * ak
                 release = q

@@ -313,13 +313,17 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn):
     for a in range(nx):
         for b in range(nu):
             G[0, a, b] = Bd[a, b]
-    for m in range(1, Hp):
+    n = nx // 2                                       # A_d = [[I, Ts phi_1], [0, e^Z]]: the sums skip its zeros
+    for m in range(1, Hp):                            # (exactly: adding a zero product to a sum changes no bit)
+        Gp = G[m - 1]
+        Gm = G[m]
         for a in range(nx):
+            Ada = Ad[a, n:]
             for b in range(nu):
-                s = 0.0
-                for c in range(nx):
-                    s += Ad[a, c] * G[m - 1, c, b]
-                G[m, a, b] = s
+                s = 0.0 + Gp[a, b] if a < n else 0.0
+                for c in range(n):
+                    s += Ada[c] * Gp[n + c, b]
+                Gm[a, b] = s
     for c in range(nx):                               # QGs[c] = q_c [G_{Hp-1} ... G_0][c], blocks reversed
         qc = q[c]
         Qc = QGs[c]
@@ -448,18 +452,26 @@ def _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn):
             up = 2 * ((i - 1) * nc + c)
             b[up] = chi[c] - xf[sidx]
             b[up + 1] = xf[sidx] - clo[c]
-    for j in range(Hp):
+    m = 2 * nc * Hp
+    step = 2 * nc                                     # the rows of one sample
+    for v in range(n):                                # the column of u_0[v]: G_{i-1}[cidx, v] at sample i
+        col = AT[v]
+        for i in range(1, Hp + 1):
+            Gm = G[i - 1]
+            for c in range(nc):
+                up = 2 * ((i - 1) * nc + c)
+                coef = Gm[cidx[c], v]
+                col[up] = coef
+                col[up + 1] = -coef
+    for j in range(1, Hp):                            # the column of u_j[v] is that of u_{j-1}[v] one sample on
         for v in range(n):
+            src = AT[(j - 1) * n + v, :m - step]
             col = AT[j * n + v]
-            for up in range(2 * j * nc):              # rows of samples i <= j: u_j does not reach them
+            for up in range(step):                    # sample 1 ... j: u_j does not reach them
                 col[up] = 0.0
-            for i in range(j + 1, Hp + 1):
-                Gm = G[i - 1 - j]
-                for c in range(nc):
-                    up = 2 * ((i - 1) * nc + c)
-                    coef = Gm[cidx[c], v]
-                    col[up] = coef
-                    col[up + 1] = -coef
+            dst = col[step:m]
+            for k in range(m - step):
+                dst[k] = src[k]
 
 
 @numba.njit(cache=True)
