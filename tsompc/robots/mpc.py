@@ -297,7 +297,7 @@ def _free_step(Ad, w, xf, xn):
 
 
 @numba.njit(cache=True)
-def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn):
+def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn):
     """``H`` (N, N) and ``g`` (N,) of the condensed QP, ``N = n Hp``; see the module docstring.
 
     ``G_m = A_d^m B_d``; ``P`` holds the products ``G_i^T Q G_j`` (block ``(i, j)``, ``j <= i``), built row
@@ -308,6 +308,8 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn):
     Hp = G.shape[0]
     nx, nu = Bd.shape
     N = Hp * nu
+    QGs = QR[0]
+    GR = QR[1]
     P0 = P[0]
     P1 = P[1]
     for a in range(nx):
@@ -324,13 +326,16 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn):
                 for c in range(n):
                     s += Ada[c] * Gp[n + c, b]
                 Gm[a, b] = s
-    for c in range(nx):                               # QGs[c] = q_c [G_{Hp-1} ... G_0][c], blocks reversed
-        qc = q[c]
+    for c in range(nx):                               # GR[c] = [G_{Hp-1} ... G_0][c], blocks reversed, and
+        qc = q[c]                                     # QGs[c] = q_c GR[c]
         Qc = QGs[c]
+        Rc = GR[c]
         for m in range(Hp):
             o = (Hp - 1 - m) * nu
             for b in range(nu):
-                Qc[o + b] = qc * G[m, c, b]
+                v = G[m, c, b]
+                Rc[o + b] = v
+                Qc[o + b] = qc * v
     # H row block j = Hp-1-i, two rows at a time: P_a[(Hp-1-T) nu + b - j nu] = (G_i^T Q G_T)[a, b] for T <= i
     # (the loops run over slices from index 0: measured 3x faster than over the offset range)
     for i in range(Hp):
@@ -371,17 +376,23 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn):
         g[k] = 0.0
     for a in range(nx):
         xf[a] = x[a]
-    for i in range(1, Hp + 1):
+    for i in range(1, Hp + 1):                        # g[j nu + b] += (G_{i-1-j}^T e_i)[b], e_i = Q (free_i - r_i)
         _free_step(Ad, w, xf, xn)
         for a in range(nx):
             xn[a] = q[a] * (xf[a] - r[i, a])
-        for j in range(i):
-            m = i - 1 - j
-            for b in range(nu):
-                s = 0.0
-                for a in range(nx):
-                    s += G[m, a, b] * xn[a]
-                g[j * nu + b] += s
+        L = i * nu
+        off = (Hp - i) * nu
+        t = P0[:L]
+        for k in range(L):
+            t[k] = 0.0
+        for a in range(nx):
+            ea = xn[a]
+            row = GR[a, off:off + L]
+            for k in range(L):
+                t[k] += row[k] * ea
+        gl = g[:L]
+        for k in range(L):
+            gl[k] += t[k]
     for j in range(Hp):
         for a in range(nu):
             g[j * nu + a] -= rw[a] * uc[a]
@@ -392,7 +403,7 @@ def _workspace(n, Hp):
     nx = 2 * n
     N = n * Hp
     return (_model_ws(n), np.empty((nx, nx)), np.empty((nx, n)), np.empty(nx), np.empty(n), np.empty((Hp, nx, n)),
-            np.empty((nx, N)), np.empty((2, N)), np.empty((N, N)), np.empty(N), np.empty(nx), np.empty(nx),
+            np.empty((2, nx, N)), np.empty((2, N)), np.empty((N, N)), np.empty(N), np.empty(nx), np.empty(nx),
             np.empty(N), np.empty(N, np.int8), np.empty(N, np.int64), np.empty(N), np.empty((N, N)), np.empty(N),
             np.empty(N), np.empty(N, np.int64), np.empty(N), np.empty(N))
 
@@ -400,13 +411,13 @@ def _workspace(n, Hp):
 @numba.njit(cache=True)
 def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_warm, plan, ws):
     """One MPC solve: model, condensing, QP; writes the plan (n Hp,) and returns (status, iterations)."""
-    mws, Ad, Bd, w, gk, G, QGs, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
+    mws, Ad, Bd, w, gk, G, QR, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
     n = dyn.shape[0]
     N = g.shape[0]
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return _NOT_PD, 0
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn)
     for i in range(N):
         hi[i] = umax[i % n]
         lo[i] = -hi[i]
@@ -487,7 +498,7 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
 
     Writes the plan (n Hp,) and the rows' states to ``cprev`` (m,) (read first as the previous solve's,
     for the warm start); returns (status, iterations, rows violated at the solution)."""
-    mws, Ad, Bd, w, gk, G, QGs, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
+    mws, Ad, Bd, w, gk, G, QR, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
     AT, b, rho, cst, lam, sws = cws
     n = dyn.shape[0]
     N = g.shape[0]
@@ -496,7 +507,7 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return _NOT_PD, 0, 0
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn)
     _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn)
     for i in range(N):
         hi[i] = umax[i % n]
@@ -541,11 +552,11 @@ def _qp_data(dyn, grav, x, r, q, rw, Ts, mode, umax, cidx, clo, chi, H, g, lo, h
     (``AT`` = ``A^T``)."""
     n = dyn.shape[0]
     Hp = r.shape[0] - 1
-    mws, Ad, Bd, w, gk, G, QGs, P, Hw, gw, xf, xn = _workspace(n, Hp)[:12]
+    mws, Ad, Bd, w, gk, G, QR, P, Hw, gw, xf, xn = _workspace(n, Hp)[:12]
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return False
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QGs, P, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn)
     _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn)
     for i in range(n * Hp):
         hi[i] = umax[i % n]
