@@ -736,7 +736,7 @@ def soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam):
 
 @numba.njit(cache=True)
 def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws):
-    """Start of :func:`soft_qp`; factors ``H`` into ``ws``.  Without a guess: the clipped unconstrained
+    """Start of :func:`soft_qp`; factors ``H`` into ``ws`` (both read only the upper triangle of ``H``).  Without a guess: the clipped unconstrained
     minimiser, no row in the working set.  With one: ``cstate`` holds the guessed working set's rows (1)
     and ``guess`` a point; the subproblem's minimiser on the guessed bounds and rows is the start if it
     lies in the box and the rows are independent; the variables it takes out of the box are fixed at the

@@ -297,14 +297,15 @@ def _free_step(Ad, w, xf, xn):
 
 
 @numba.njit(cache=True)
-def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn):
+def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn, mirror):
     """``H`` (N, N) and ``g`` (N,) of the condensed QP, ``N = n Hp``; see the module docstring.
 
     ``G_m = A_d^m B_d``; ``P`` holds the products ``G_i^T Q G_j`` (block ``(i, j)``, ``j <= i``), built row
     by row along contiguous rows of ``QGs = Q [G_0 ... G_{Hp-1}]`` (nx, N) so that the inner loop is a
     vector loop; each entry is its sum over the state in the state's order.  The block ``(j, l)``, ``j <= l``,
     of ``H`` is ``sum_{T <= Hp-1-l} G_{T+l-j}^T Q G_T``, the block below and to its right plus one product
-    (the sum in the order of ``T``); only the upper triangle is summed, and mirrored."""
+    (the sum in the order of ``T``); only the upper triangle is summed, and mirrored if ``mirror`` (the box solver
+    reads whole rows of ``H``; the soft one, :func:`tsompc.qp.soft_qp`, its upper triangle only)."""
     Hp = G.shape[0]
     nx, nu = Bd.shape
     N = Hp * nu
@@ -366,7 +367,7 @@ def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn):
                         Hr[k] = Hn[k] + Pr[k]
                 for k in range(L - nu, L):
                     Hr[k] = Pr[k]
-    for a in range(N):
+    for a in range(N if mirror else 0):               # the soft solver reads the upper triangle only
         for b in range(a + 1, N):
             H[b, a] = H[a, b]
     for j in range(Hp):
@@ -417,7 +418,7 @@ def _solve_agent(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, has_war
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return _NOT_PD, 0
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn, True)
     for i in range(N):
         hi[i] = umax[i % n]
         lo[i] = -hi[i]
@@ -507,7 +508,7 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return _NOT_PD, 0, 0
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn, False)
     _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn)
     for i in range(N):
         hi[i] = umax[i % n]
@@ -556,7 +557,7 @@ def _qp_data(dyn, grav, x, r, q, rw, Ts, mode, umax, cidx, clo, chi, H, g, lo, h
     if not _discrete_model(dyn, grav, x, Ts, mode, Ad, Bd, w, gk, mws):
         return False
     uc = gk if mode == 0 else np.zeros(n)
-    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn)
+    _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn, True)
     _limit_rows(Ad, w, G, x, cidx, clo, chi, AT, b, xf, xn)
     for i in range(n * Hp):
         hi[i] = umax[i % n]
