@@ -1,6 +1,6 @@
 """Cost of one agent-step of the n-joint LPV-MPC: the compiled engine against the CVXPY reference.
 
-    python benchmarks/robots_step.py            # full run (about 3 min on 2 busy cores, after compilation)
+    python benchmarks/robots_step.py            # full run (about 5 min on 2 busy cores, after compilation)
     python benchmarks/robots_step.py --quick    # about 40 s
     python benchmarks/robots_step.py --quick --csv /tmp/robots_step.csv    # also the table with provenance
 
@@ -39,8 +39,9 @@ Both engines are timed over the same closed loop: every step of the run (2 s; th
 step of the study), so that a ratio compares the same mix of steps (during the move the limit-aware
 QP takes some ten times the iterations it takes at rest; until the session of 2026-12-24 CVXPY was
 timed on the first 60 steps only, which flattered the compiled engine's average over all of them).
-Timings are the shortest of several repetitions (the CVXPY loop: one run of its steps); the
-machine is shared, so read the ratios.  The last line
+Each timing, the engine's and CVXPY's alike, is the shortest of the same number of runs (``repeats``:
+5, 3 with ``--quick``; until the sixth session, 2026-12-24, CVXPY was timed in one run, and its time varied by
+about 15 % between runs); the machine is shared, so read the ratios.  The last line
 printed is a JSON object with every number.  ``OPENBLAS_NUM_THREADS=1`` is set before NumPy is
 imported (SciPy's ``expm`` on tiny matrices is slower multi-threaded).
 """
@@ -63,12 +64,18 @@ TS = 0.01
 
 def _best(fn, repeats):
     """The shortest of ``repeats`` timings of ``fn()``: on a shared machine the least disturbed one."""
-    times = []
+    return _best_run(fn, repeats)[0]
+
+
+def _best_run(fn, repeats):
+    """``(shortest time, result of the last call)`` of ``repeats`` calls of ``fn()``: both the engine and
+    CVXPY are timed so (the best of the same number of runs), and CVXPY's result is compared with the engine's."""
+    times, out = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        fn()
+        out = fn()
         times.append(time.perf_counter() - t0)
-    return float(np.min(times))
+    return float(np.min(times)), out
 
 
 def _design(n):
@@ -102,9 +109,9 @@ def engines(names, duration, repeats, P=30):
         t_pop = _best(lambda: pop.simulate(plant, ref, duration=duration), max(1, repeats // 2)) / (K * P)
         cvx = CvxpyRobotMPC(rob, Q, R)
         simulate(cvx, plant, ref, duration=2 * TS, x0=rob.x0)                 # compile the problem
-        t0 = time.perf_counter()                      # the same closed-loop steps as the compiled engine's
-        resp = simulate(cvx, plant, ref, duration=duration, x0=rob.x0)
-        t_cvx = (time.perf_counter() - t0) / K
+        # the same closed-loop steps as the compiled engine's, the best of as many runs
+        t_cvx, resp = _best_run(lambda: simulate(cvx, plant, ref, duration=duration, x0=rob.x0), repeats)
+        t_cvx /= K
         X = resp.x[0, :-1]
         uf = np.array([RobotMPC(rob, Q, R).plan(x, ref.sample(TS, fast.horizon + 1 + k)[0][k:])[0, 0]
                        for k, x in enumerate(X)])
@@ -112,7 +119,8 @@ def engines(names, duration, repeats, P=30):
         rel = float((np.abs(uf - uc).max(axis=1) / np.maximum(np.abs(uc).max(axis=1), 1e-6)).max())
         rows.append({"robot": name, "dof": n, "fast_us": t_fast * 1e6, "fast_pop_us": t_pop * 1e6,
                      "cvxpy_us": t_cvx * 1e6, "ratio": t_cvx / t_fast, "fast_in_Ts": t_fast < TS,
-                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": K, "duration": duration})
+                     "cvxpy_in_Ts": t_cvx < TS, "max_rel_diff": rel, "cvxpy_steps": K, "duration": duration,
+                     "repeats": repeats})
     return rows
 
 
@@ -174,9 +182,9 @@ def limits(names, duration, repeats):
         its, softened = eng.n_iterations / eng.n_solves, eng.n_softened
         cvx = CvxpyRobotMPC(rob, Q, R, **lim)
         simulate(cvx, plant, ref, duration=2 * TS, x0=rob.x0)                 # compile the problem
-        t0 = time.perf_counter()                      # the same closed-loop steps as the compiled engine's
-        rc = simulate(cvx, plant, ref, duration=duration, x0=rob.x0)
-        t_cvx = (time.perf_counter() - t0) / K
+        # the same closed-loop steps as the compiled engine's, the best of as many runs
+        t_cvx, rc = _best_run(lambda: simulate(cvx, plant, ref, duration=duration, x0=rob.x0), repeats)
+        t_cvx /= K
         windows = ref.sample(TS, K + eng.horizon + 1)[0]
         one = RobotMPC(rob, Q, R, **lim)
         uf = np.array([one.plan(x, windows[k:k + eng.horizon + 1])[0, 0] for k, x in enumerate(rc.x[0, :-1])])
@@ -187,7 +195,7 @@ def limits(names, duration, repeats):
                      "limits_over_box": a / b, "cvxpy_limits_us": t_cvx * 1e6, "limits_ratio": t_cvx / a,
                      "iterations_per_solve": its, "softened_solves": int(softened),
                      "peak_rate_ratio": float((np.abs(resp.x[0, :, n:]) / rob.qd_max).max()),
-                     "limits_max_rel_diff": rel, "cvxpy_steps": K, "duration": duration})
+                     "limits_max_rel_diff": rel, "cvxpy_steps": K, "duration": duration, "repeats": repeats})
     return rows
 
 

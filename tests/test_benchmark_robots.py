@@ -1,6 +1,7 @@
 """The robots' engine benchmark (benchmarks/robots_step.py) compares like with like: CVXPY is timed over the
 same closed-loop steps as the compiled engine (during the move the limit-aware QP iterates some ten times as
-often as at rest, so a ratio of an average over all steps to one over the first steps would flatter it)."""
+often as at rest, so a ratio of an average over all steps to one over the first steps would flatter it), and
+both as the best of the same number of runs."""
 
 import importlib.util
 from pathlib import Path
@@ -34,4 +35,12 @@ def test_the_committed_ratios_compare_the_same_steps():
 def test_the_benchmark_times_cvxpy_over_the_engines_steps(part):
     mod = _benchmark()
     rows = mod.limits(("ur5-3-cyl",), 0.05, 1) if part == "limits" else mod.engines(("ur5-3",), 0.05, 1, P=2)
-    assert rows[0]["cvxpy_steps"] == 5 and rows[0]["duration"] == 0.05
+    assert rows[0]["cvxpy_steps"] == 5 and rows[0]["duration"] == 0.05 and rows[0]["repeats"] == 1
+
+
+def test_the_committed_ratios_take_the_best_of_as_many_runs_for_both():
+    """The engine's time is the best of several runs; CVXPY's must be too (one run of CVXPY against the best of
+    five of the engine would flatter the engine by CVXPY's spread between runs, about 15 %)."""
+    bench = tables.load(ROOT / "book" / "data" / "robots_step.csv")
+    timed = bench[bench["table"].isin(["limits", "engines"])]
+    assert (timed["repeats"].to_numpy(float) >= 3).all()
