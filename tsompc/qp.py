@@ -735,14 +735,18 @@ def soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam):
 
 
 @numba.njit(cache=True)
-def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws):
-    """Start of :func:`soft_qp`; factors ``H`` into ``ws`` (both read only the upper triangle of ``H``).  Without a guess: the clipped unconstrained
-    minimiser, no row in the working set.  With one: ``cstate`` holds the guessed working set's rows (1)
-    and ``guess`` a point; the subproblem's minimiser on the guessed bounds and rows is the start if it
-    lies in the box and the rows are independent; the variables it takes out of the box are fixed at the
-    bound they cross and the subproblem solved again (at most 4 rounds); else the start is the clipped
-    guess with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last
-    subproblem's minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
+def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws, guess_bounds=False):
+    """Start of :func:`soft_qp`; factors ``H`` into ``ws`` (both read only the upper triangle of ``H``).
+
+    Without a guess: the clipped unconstrained minimiser, no row in the working set.  With one: ``cstate``
+    holds the guessed working set's rows (1) and ``guess`` a point; the guessed bounds are the variables the
+    clipped guess puts on a bound or, with ``guess_bounds``, those of ``state`` on entry (+1 upper, -1 lower:
+    a closed loop's previous working set, whose rows leave variables on a bound that are not in it).  The
+    subproblem's minimiser on the guessed bounds and rows is the start if it lies in the box and the working
+    set is independent; the variables it takes out of the box are fixed at the bound they cross and the
+    subproblem solved again (at most 4 rounds); else (or without rows guessed) the start is the clipped guess
+    with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last subproblem's
+    minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
     U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     n = g.shape[0]
     m = b.shape[0]
@@ -757,7 +761,18 @@ def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws)
         return 1
     for i in range(n):
         x[i] = guess[i]
-    clip_start(x, lo, hi, state)
+    if guess_bounds:
+        # the guessed bounds are those of ``state`` (a closed loop's previous working set, shifted); a variable
+        # not among them is free, even where the clipped guess puts it on a bound
+        for i in range(n):
+            if state[i] > 0:
+                x[i] = hi[i]
+            elif state[i] < 0:
+                x[i] = lo[i]
+            else:
+                x[i] = min(hi[i], max(lo[i], x[i]))
+    else:
+        clip_start(x, lo, hi, state)
     nguess = 0
     for k in range(m):
         if cstate[k] == _ACTIVE:
@@ -766,8 +781,28 @@ def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws)
             cstate[k] = _SATISFIED
     # the guessed working set; a row that depends on the rest, or a bound that cannot join, ends the guess
     ok = nguess > 0 and not _build(ws, AT, b, x, state, cstate, n)
-    for _ in range(_START_ROUNDS if ok else 0):
+    for rnd in range(_START_ROUNDS if ok else 0):
         _subproblem(ws, lo, hi, b, state, n)
+        # the subproblem was solved with the rows outside the working set satisfied: rows its minimiser
+        # violates join the working set first (a closed loop's shifted working set lacks the rows that come to
+        # bind within the horizon; without them the minimiser leaves the box, and given their penalty terms
+        # soft_qp took up to 105 iterations back, measured on the UR5-6), and the subproblem is solved again
+        _classify(ws, AT, b, xn, cstate, res)
+        joined = 0
+        violated = 0
+        for k in range(m):
+            if cstate[k] == _VIOLATED:
+                violated += 1
+                if rnd + 1 < _START_ROUNDS:
+                    v = _row_vector(U, AT, k, Vr, vvalid)
+                    if _append(ws, 2 * n + k, v):
+                        cstate[k] = _ACTIVE
+                        joined += 1
+        for k in range(m):                            # the others are satisfied again, as the subproblem has them
+            if cstate[k] == _VIOLATED:
+                cstate[k] = _SATISFIED
+        if joined > 0:
+            continue
         outside = 0
         for i in range(n):
             if state[i] == 0 and not (xn[i] > lo[i] and xn[i] < hi[i]):
@@ -776,12 +811,11 @@ def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws)
             for i in range(n):
                 if state[i] == 0:
                     x[i] = xn[i]
-            # the subproblem was solved with the rows outside the working set satisfied; where one is
-            # violated at the new point, soft_qp solves it again with that row's penalty term
-            _classify(ws, AT, b, x, cstate, res)
-            for k in range(m):
-                if cstate[k] == _VIOLATED:
-                    return 1
+            # where a row is still violated (none could join, or the rounds are spent), soft_qp solves the
+            # problem from this point with its penalty term
+            if violated > 0:
+                _classify(ws, AT, b, x, cstate, res)
+                return 1
             return 2
         # the variables the subproblem's minimiser takes out of the box join the working set at the
         # bound they cross, and the subproblem is solved again

@@ -497,8 +497,9 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
                       penalty, cprev, cws):
     """One MPC solve with the softened state limits: model, condensing, limit rows, :func:`tsompc.qp.soft_qp`.
 
-    Writes the plan (n Hp,) and the rows' states to ``cprev`` (m,) (read first as the previous solve's,
-    for the warm start); returns (status, iterations, rows violated at the solution)."""
+    Writes the plan (n Hp,) and the working set to ``cprev`` (m + n Hp,): the rows' states, then the torques'
+    bound states (read first as the previous solve's, for the warm start: both one sample on); returns
+    (status, iterations, rows violated at the solution)."""
     mws, Ad, Bd, w, gk, G, QR, P, H, g, xf, xn, xs, st, idx, rhs, L, y, guess, bidx, lo, hi = ws
     AT, b, rho, cst, lam, sws = cws
     n = dyn.shape[0]
@@ -525,6 +526,10 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
             cst[k] = 1 if cprev[k + rows] == 1 else 0
         for k in range(m - rows, m):
             cst[k] = 1 if cprev[k] == 1 else 0
+        for i in range(N - n):                        # and its bounds (the last sample's kept, as its torques)
+            st[i] = cprev[m + i + n]
+        for i in range(N - n, N):
+            st[i] = cprev[m + i]
     else:
         # a cold start from the torques the input weight is centred on (gravity feed-forward: the plan
         # that holds the arm), where the rates stay near the state's, rather than from the unconstrained
@@ -533,7 +538,7 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
             guess[i] = uc[i % n]
         for k in range(m):
             cst[k] = 0
-    start = soft_start(H, g, lo, hi, AT, b, rho, guess, True, xs, st, cst, sws)
+    start = soft_start(H, g, lo, hi, AT, b, rho, guess, True, xs, st, cst, sws, has_warm)
     if start == 0:
         return _NOT_PD, 0, 0
     status, it = soft_qp(H, g, lo, hi, AT, b, rho, xs, st, cst, max_iter, sws, lam)
@@ -542,6 +547,8 @@ def _solve_agent_soft(dyn, grav, x, r, q, rw, Ts, mode, umax, max_iter, warm, ha
         cprev[k] = cst[k]
         if cst[k] == 2:
             violated += 1
+    for i in range(N):
+        cprev[m + i] = st[i]
     for i in range(N):
         plan[i] = xs[i]
     return status, it, violated
@@ -618,7 +625,7 @@ def _simulate(dyn, grav, pdyn, pgrav, Rref, x0, Q, R, Ts, mode, umax, max_iter, 
     else:
         m = 2 * limits[0].shape[0] * Hp
     cws = _cworkspace(n, Hp, m)
-    cstates = np.zeros((P, m), np.int8)
+    cstates = np.zeros((P, m + N), np.int8)         # each agent's working set: rows, then bounds
     x = x0.copy()
     nxt = np.empty_like(x)
     u = np.empty((P, n))
@@ -854,7 +861,8 @@ class RobotMPC:
         """Forget the plans (and active limits) kept for warm starts."""
         self._plans = np.zeros((self.n_agents, self.n_joints * self.horizon))
         self._has_warm = np.zeros(self.n_agents, dtype=np.bool_)
-        self._cstates = np.zeros((self.n_agents, self.n_limit_rows), np.int8)
+        # each agent's last working set (the rows' states, then the torques' bounds), for the warm start
+        self._cstates = np.zeros((self.n_agents, self.n_limit_rows + self.n_joints * self.horizon), np.int8)
 
     def _solve(self, x, r, has_warm):
         P = self.n_agents
