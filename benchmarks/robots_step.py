@@ -37,7 +37,7 @@ modes and input weights R = 0, 1e-4, 1e-3 (Q = 50 on the angles, 0.1 on the rate
 
 Both engines are timed over the same closed loop: every step of the run (2 s; the limits, the 3 s
 step of the study), so that a ratio compares the same mix of steps (during the move the limit-aware
-QP takes some ten times the iterations it takes at rest; until the session of 2026-12-24 CVXPY was
+QP takes several times the iterations it takes at rest; until the fifth session, 2026-12-24, CVXPY was
 timed on the first 60 steps only, which flattered the compiled engine's average over all of them).
 Each timing, the engine's and CVXPY's alike, is the shortest of the same number of runs (``repeats``:
 5, 3 with ``--quick``; until the sixth session, 2026-12-24, CVXPY was timed in one run, and its time varied by

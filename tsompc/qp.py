@@ -57,8 +57,12 @@ violated).  A blocking constraint is linearly independent of the working set (th
 working set's constraints and changes the blocking one), so ``S`` stays positive definite (a new
 pivot below ``1e-12`` of its diagonal entry is reported as dependence); every step of positive length
 strictly lowers the objective.  The start is the clipped unconstrained minimiser, or a warm start: a
-guessed working set (the previous solve's, shifted one sample) whose subproblem's minimiser is used
-when it lies in the box and its rows are independent, else the clipped guess with bounds only.
+guessed working set (the previous solve's rows and bounds, shifted one sample), grown over a few
+rounds by the rows its subproblem's minimiser violates and then by the bounds that minimiser crosses,
+whose last minimiser is used when it lies in the box and the working set is independent, else the
+clipped guess with bounds only (:func:`soft_start`; growing the rows first took the closed loops of
+``benchmarks/robots_step.py`` from 2.7 to 1.5 iterations a solve on the UR5-6 and from 5.2 to 2.2 on
+the Panda).
 (Until issue 22 the subproblem was solved on the free variables, refactoring ``H_FF`` at every change
 of the bounds and rebuilding ``S``; on the Panda's QPs, whose working sets hold some 60 rows, that cost
 2.8 times as much per closed-loop step, along the same iterates.)

@@ -64,9 +64,9 @@ CVXPY reference takes M, C and g from pinocchio and ``A_d``, ``B_d`` from
 
 Only the exact zero-order-hold discretisation is offered here (the paper's variants of Eq 3 are
 studied on the two-link arm, :mod:`tsompc.condensed`, which stays the engine of the paper's case:
-on that arm this general engine gives the same closed loop to 3e-12 but costs 2.3-2.7 times as
-much per agent-step, beyond the 1.3x allowed, ``benchmarks/mpc_step.py``; the two engines share
-the QP solver and the plant's integrator, :func:`tsompc.plant.zoh_dopri`).
+on that arm this general engine gives the same closed loop to 3e-12 but costs about 2.8 times as
+much per agent-step, beyond the 1.3x allowed, ``benchmarks/robots_step.py`` and ``benchmarks/mpc_step.py``;
+the two engines share the QP solver and the plant's integrator, :func:`tsompc.plant.zoh_dopri`).
 """
 
 from __future__ import annotations
