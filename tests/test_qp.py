@@ -102,6 +102,69 @@ def test_a_warm_start_at_the_solution_proves_it_in_one_iteration():
         np.testing.assert_allclose(wrong.x, res.x, atol=1e-8, rtol=0)
 
 
+def _kernels(H, g, lo, hi, A, b, rho, guess=None, rows=None, bounds=None):
+    """soft_start then soft_qp through the compiled kernels: ``(start code, x, bound states, row states,
+    iterations)``; ``rows`` (m,) the guessed active rows, ``bounds`` (n,) the guessed bounds (+-1)."""
+    from tsompc import qp
+
+    n, m = g.size, b.size
+    ws, AT = qp.soft_workspace(n, m), np.ascontiguousarray(A.T)
+    x, lam, rhov = np.empty(n), np.empty(m), np.full(m, float(rho))
+    state = np.zeros(n, np.int8) if bounds is None else bounds.astype(np.int8)
+    cst = np.zeros(m, np.int8) if rows is None else rows.astype(np.int8)
+    has = guess is not None
+    code = qp.soft_start(H, g, lo, hi, AT, b, rhov, np.zeros(n) if guess is None else guess, has, x, state, cst, ws,
+                         bounds is not None)
+    status, it = qp.soft_qp(H, g, lo, hi, AT, b, rhov, x, state, cst, 200, ws, lam)
+    assert status == OK
+    return code, x, state.copy(), cst.copy(), it
+
+
+def test_the_warm_start_grows_a_guess_by_the_rows_its_minimiser_violates():
+    """A closed loop's shifted working set lacks the rows that come to bind within the horizon: the warm start
+    adds the rows the guessed subproblem's minimiser violates and solves it again, so that a guess missing
+    some of the solution's rows mostly starts from the grown set's minimiser (start code 2: without the growth every
+    such start would have violated rows, code 1; measured 37 of 40), and always ends at the solution."""
+    rng = np.random.default_rng(21)
+    tried = grown = 0
+    for _ in range(40):
+        H, g, lo, hi, A, b = _problem(rng, 12, 16, 1e2)
+        lo, hi = 10 * lo, 10 * hi                    # a box that does not bind, so that rows decide the start
+        code, x, state, rows, _ = _kernels(H, g, lo, hi, A, b, 1e4)
+        active = np.flatnonzero(rows == 1)
+        if active.size < 3 or np.any(state != 0) or np.any(rows == 2):
+            continue
+        tried += 1
+        guess = (rows == 1).astype(np.int8)
+        guess[active[: active.size // 2]] = 0        # half the solution's rows left out of the guess
+        code2, x2, _, rows2, _ = _kernels(H, g, lo, hi, A, b, 1e4, guess=x, rows=guess)
+        grown += code2 == 2
+        np.testing.assert_array_equal(rows2 == 1, rows == 1)
+        np.testing.assert_allclose(x2, x, atol=1e-9, rtol=0)
+    assert tried >= 30 and grown >= 0.8 * tried
+
+
+def test_the_warm_start_takes_the_guessed_bounds_not_every_variable_on_a_bound():
+    """With ``guess_bounds`` the bounds of the start are the guessed ones (a closed loop's previous working set):
+    a guess point that puts free variables on a bound does not add them to the working set."""
+    rng = np.random.default_rng(22)
+    tried = 0
+    for _ in range(40):
+        H, g, lo, hi, A, b = _problem(rng, 12, 8, 1e2)
+        code, x, state, rows, _ = _kernels(H, g, lo, hi, A, b, 1e4)
+        free = np.flatnonzero(state == 0)
+        if not np.any(rows == 1) or np.any(rows == 2) or free.size < 2:
+            continue
+        tried += 1
+        point = x.copy()
+        point[free[:2]] = hi[free[:2]]               # free variables of the solution put on a bound by the guess
+        code2, x2, state2, _, it2 = _kernels(H, g, lo, hi, A, b, 1e4, guess=point, rows=(rows == 1), bounds=state)
+        assert code2 == 2 and it2 == 1
+        np.testing.assert_array_equal(state2, state)
+        np.testing.assert_allclose(x2, x, atol=1e-9, rtol=0)
+    assert tried >= 10
+
+
 def test_statuses_are_reported_as_what_they_are():
     rng = np.random.default_rng(5)
     H, g, lo, hi, A, b = _problem(rng, 20, 30, 1e3)

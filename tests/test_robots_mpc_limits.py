@@ -195,6 +195,24 @@ def test_position_limits_bind_and_agree_with_cvxpy():
         assert np.all(xi[:n] <= qmax + 1e-7)
 
 
+@pytest.mark.parametrize("name, most", [("ur5-6-cyl", 2.0), ("panda", 3.0)])
+def test_the_warm_start_follows_the_working_set_along_the_step(name, most):
+    """On the benchmark's step (benchmarks/robots_step.py: the study's step, Q = (1, 1e-3), R = 1e-8) the warm
+    start (the previous working set shifted, grown by the rows its minimiser violates) keeps the limit-aware QP
+    within ``most`` active-set iterations a solve on average (measured 1.50 on the UR5-6 and 2.24 on the Panda;
+    with the shifted working set alone 2.73 and 5.21), and the rows' working sets and the torques' bounds are
+    what the loop carries from one sample to the next."""
+    from tsompc.robots.study import _mpc_limits
+
+    rob = robot_by_name(name)
+    n = rob.dof
+    eng = RobotMPC(rob, np.r_[np.ones(n), np.full(n, 1e-3)], np.full(n, 1e-8), **_mpc_limits(name, rob, "limits"))
+    resp = eng.simulate(RobotPlant(rob), robot_step(rob), duration=3.0)
+    assert np.isfinite(resp.x).all() and eng.n_solves == 300
+    assert eng.n_iterations / eng.n_solves <= most
+    assert eng._cstates.shape == (1, eng.n_limit_rows + n * HP)
+
+
 def test_an_iteration_cap_is_reported_not_returned():
     rob = robot_by_name("ur5-6")
     rng = np.random.default_rng(2)
