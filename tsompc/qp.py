@@ -337,8 +337,9 @@ def soft_workspace(n, m):
 # vector v = U^-T c (c its normal, U^T U = H), and the Schur complement S = V_W V_W^T of the working set
 # its upper Cholesky factor R, updated as constraints join (one column) and leave (Givens rotations).
 # V_W is kept in both layouts (Vw by rows for the subproblem's update of t0 - V_W^T nu, VwT by columns for the
-# products V_W v), and A by columns (AT, with each column's first nonzero row kst) for A p and A x: a column
-# layout lets the rows' sums advance together in one vector loop, each in the order a row-by-row sum takes.
+# products V_W v).  The solver takes A by columns (AT, (n, m); kst the first nonzero row of each column) for
+# A p and A x: a column layout lets the rows' sums advance together in one vector loop, each in the order a
+# row-by-row sum takes, and the robots' engine writes its limit rows so.
 @numba.njit(cache=True)
 def _row_vector(U, AT, k, Vr, vvalid):
     """``U^-T a_k`` (``a_k`` the column ``AT[:, k]``), cached in ``Vr[k]`` for the current factor."""
@@ -550,7 +551,7 @@ def _states(b, cstate, res):
 
 @numba.njit(cache=True)
 def _add_times(ws, AT, v, out):
-    """``out += A v`` from the transposed rows ``A^T`` of :func:`_new_problem`, column by column: every
+    """``out += A v`` from the columns ``AT`` of ``A``, column by column: every
     row's sum runs in the order of the columns, as a row-by-row product adds it, but the rows advance
     together (a vector loop, not one chain of additions per row); the rows that are zero at the top of a
     column (``kst``) and the columns where ``v`` is zero add nothing and are skipped."""
@@ -595,7 +596,7 @@ def soft_qp(H, g, lo, hi, AT, b, rho, x, state, cstate, max_iter, ws, lam):
     be none); the other rows are classified at ``x``.  On exit ``x`` is the minimiser, ``cstate`` the
     rows' states (0 satisfied, 1 active, 2 violated) and ``lam`` (m,) their multipliers (``rho_k``
     for a violated row, 0 for a satisfied one).  ``ws`` must hold :func:`soft_start`'s factor of this
-    ``H``, the columns of this ``A`` and its working set (that of ``state`` and ``cstate``).
+    ``H`` and its working set (that of ``state`` and ``cstate``); ``AT`` is ``A`` by columns, (n, m).
     Returns ``(status, iterations)``.
     """
     U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
@@ -746,11 +747,14 @@ def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws,
     holds the guessed working set's rows (1) and ``guess`` a point; the guessed bounds are the variables the
     clipped guess puts on a bound or, with ``guess_bounds``, those of ``state`` on entry (+1 upper, -1 lower:
     a closed loop's previous working set, whose rows leave variables on a bound that are not in it).  The
-    subproblem's minimiser on the guessed bounds and rows is the start if it lies in the box and the working
-    set is independent; the variables it takes out of the box are fixed at the bound they cross and the
-    subproblem solved again (at most 4 rounds); else (or without rows guessed) the start is the clipped guess
-    with bounds only.  Returns 0 if ``H`` is not positive definite, 2 if the start is the last subproblem's
-    minimiser (its working set kept in ``ws``, every row outside it satisfied), else 1."""
+    subproblem on the guessed bounds and rows is solved; the rows its minimiser violates join the working set
+    and it is solved again; where none does, the variables its minimiser takes out of the box are fixed at the
+    bound they cross and it is solved again (at most 4 rounds in all).  A minimiser in the box is the start
+    (with the rows it still violates, if the rounds are spent or none of them can join: soft_qp takes their
+    penalty terms from there); else (a dependent working set, the rounds spent outside the box, or no row
+    guessed) the start is the clipped guess with bounds only.  Returns 0 if ``H`` is not positive definite, 2
+    if the start is the last subproblem's minimiser with every row outside its working set satisfied (the
+    working set kept in ``ws``), else 1.  ``AT`` is ``A`` by columns, (n, m)."""
     U, cnt, wl, Vw, Rs, Vr, vvalid, cin, t0, nu, rhs, tmp, xn, z, res, col, c, step, Ap, amax, kst, VwT = ws
     n = g.shape[0]
     m = b.shape[0]
