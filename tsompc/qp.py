@@ -806,25 +806,23 @@ def soft_start(H, g, lo, hi, AT, b, rho, guess, has_guess, x, state, cstate, ws,
                     if _append(ws, 2 * n + k, v):
                         cstate[k] = _ACTIVE
                         joined += 1
+        outside = 0
+        for i in range(n):
+            if state[i] == 0 and not (xn[i] > lo[i] and xn[i] < hi[i]):
+                outside += 1
+        if joined == 0 and outside == 0:
+            # the start is xn (the bounds of the working set are exactly on them), classified above; where a row
+            # is still violated (none could join, or the rounds are spent), soft_qp solves the problem from this
+            # point with its penalty term
+            for i in range(n):
+                if state[i] == 0:
+                    x[i] = xn[i]
+            return 1 if violated > 0 else 2
         for k in range(m):                            # the others are satisfied again, as the subproblem has them
             if cstate[k] == _VIOLATED:
                 cstate[k] = _SATISFIED
         if joined > 0:
             continue
-        outside = 0
-        for i in range(n):
-            if state[i] == 0 and not (xn[i] > lo[i] and xn[i] < hi[i]):
-                outside += 1
-        if outside == 0:
-            for i in range(n):
-                if state[i] == 0:
-                    x[i] = xn[i]
-            # where a row is still violated (none could join, or the rounds are spent), soft_qp solves the
-            # problem from this point with its penalty term
-            if violated > 0:
-                _classify(ws, AT, b, x, cstate, res)
-                return 1
-            return 2
         # the variables the subproblem's minimiser takes out of the box join the working set at the
         # bound they cross, and the subproblem is solved again
         for i in range(n):

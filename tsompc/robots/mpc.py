@@ -300,12 +300,13 @@ def _free_step(Ad, w, xf, xn):
 def _condense(Ad, Bd, w, x, r, q, rw, uc, G, QR, P, H, g, xf, xn, mirror):
     """``H`` (N, N) and ``g`` (N,) of the condensed QP, ``N = n Hp``; see the module docstring.
 
-    ``G_m = A_d^m B_d``; ``P`` holds the products ``G_i^T Q G_j`` (block ``(i, j)``, ``j <= i``), built row
-    by row along contiguous rows of ``QGs = Q [G_0 ... G_{Hp-1}]`` (nx, N) so that the inner loop is a
-    vector loop; each entry is its sum over the state in the state's order.  The block ``(j, l)``, ``j <= l``,
-    of ``H`` is ``sum_{T <= Hp-1-l} G_{T+l-j}^T Q G_T``, the block below and to its right plus one product
-    (the sum in the order of ``T``); only the upper triangle is summed, and mirrored if ``mirror`` (the box solver
-    reads whole rows of ``H``; the soft one, :func:`tsompc.qp.soft_qp`, its upper triangle only)."""
+    ``G_m = A_d^m B_d``.  ``QR`` (2, nx, N) holds ``GR = [G_{Hp-1} ... G_0]`` (blocks reversed) and ``Q GR``,
+    whose contiguous rows make the products ``G_i^T Q G_j`` (rows of ``P``, (2, N), two at a time) and the
+    gradient's ``G_m^T e_i`` vector loops; each entry is its sum over the state in the state's order.  The
+    block ``(j, l)``, ``j <= l``, of ``H`` is ``sum_{T <= Hp-1-l} G_{T+l-j}^T Q G_T``, the block below and to
+    its right plus one product (the sum in the order of ``T``); only the upper triangle is summed, and mirrored
+    if ``mirror`` (the box solver reads whole rows of ``H``; the soft one, :func:`tsompc.qp.soft_qp`, its upper
+    triangle only)."""
     Hp = G.shape[0]
     nx, nu = Bd.shape
     N = Hp * nu
